@@ -8,6 +8,7 @@ import sys
 
 import click
 
+from ..fidelity import DEFAULT, LEVELS
 from .common import bad, parse_floats
 
 FORMATS = ("table", "csv", "json")
@@ -47,16 +48,21 @@ def _emit(rows, fmt: str) -> None:
 @click.option("--critical", is_flag=True, help="Print the critical roughness s_min - 2.")
 @click.option("--ensemble", "ensemble_n", type=click.IntRange(10, 100000), default=None, metavar="N",
               help="Also run the independent trajectory-ensemble check with N trajectories per point.")
+@click.option("--fidelity", type=click.Choice(LEVELS), default=DEFAULT, show_default=True,
+              help="Preset of the tolerances (docs/tradeoffs.md); --quad-rtol/--ode-rtol override it.")
 @click.option("--quad-rtol", type=float, default=None, help="Quadrature tolerance (setting quad_rtol).")
 @click.option("--ode-rtol", type=float, default=None, help="ODE tolerance (setting ode_rtol).")
-def dilute(zeta_text, nu_text, fmt, smooth, critical, ensemble_n, quad_rtol, ode_rtol) -> None:
-    """k, N1/(c^2 mu gammadot), N2/(c^2 mu gammadot) at O(c^2), one row per (zeta, nu)."""
+def dilute(zeta_text, nu_text, fmt, smooth, critical, ensemble_n, fidelity, quad_rtol, ode_rtol) -> None:
+    """k, N1/(c^2 mu gammadot), N2/(c^2 mu gammadot) at O(c^2), one row per (zeta, nu); every row
+    names the fidelity preset and the tolerances it was computed with."""
     from .. import dilute as dl
     from ..errors import InputError
+    from ..fidelity import resolve
 
-    settings = {k: v for k, v in (("quad_rtol", quad_rtol), ("ode_rtol", ode_rtol)) if v is not None}
+    explicit = {k: v for k, v in (("quad_rtol", quad_rtol), ("ode_rtol", ode_rtol)) if v is not None}
+    settings = resolve("dilute", fidelity, explicit)
     try:
-        dl._settings(dict(settings))
+        record = {"fidelity": fidelity, **dl._settings(dict(settings))}  # printed with every row
     except InputError as exc:
         raise bad("--quad-rtol" if "quad" in str(exc) else "--ode-rtol", str(exc)) from None
     if smooth or critical:
@@ -65,6 +71,7 @@ def dilute(zeta_text, nu_text, fmt, smooth, critical, ensemble_n, quad_rtol, ode
             out["k_smooth"] = dl.smooth_coefficient(**settings)
         if critical:
             out["critical_gap"] = dl.critical_gap(**settings)
+        out.update(record)
         _emit(out if fmt == "json" else [out], fmt)
         return
     zetas = parse_floats("--zeta", zeta_text)
@@ -94,5 +101,5 @@ def dilute(zeta_text, nu_text, fmt, smooth, critical, ensemble_n, quad_rtol, ode
                              n_open=ensemble_n - ensemble_n // 2)
                 row.update({"k_ensemble": e.k, "k_ensemble_err": e.k_err, "n1_ensemble": e.n1,
                             "n1_ensemble_err": e.n1_err, "n2_ensemble": e.n2, "n2_ensemble_err": e.n2_err})
-            rows.append(row)
+            rows.append({**row, **record})
     _emit(rows, fmt)

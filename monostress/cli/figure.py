@@ -6,7 +6,7 @@ import click
 
 from ..errors import InputError
 
-NUMBERS = ["2", "3", "4", "5", "clusters"]
+NUMBERS = ["2", "3", "4", "5", "clusters", "tradeoff"]
 
 
 class FigureInputError(click.ClickException):
@@ -18,8 +18,8 @@ class FigureInputError(click.ClickException):
 
 @click.command("figure")
 @click.argument("number", type=click.Choice(NUMBERS))
-@click.option("--store", "store_dir", type=click.Path(file_okay=False), default="results/store",
-              show_default=True, help="Run store directory.")
+@click.option("--store", "store_dir", type=click.Path(file_okay=False), default=None,
+              help="Run store directory [default: results/store; results/tradeoff for tradeoff].")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default="results/figures",
               show_default=True, help="Directory for fig<N>.png, .pdf and .csv.")
 @click.option("--where", "where", multiple=True, metavar="NAME=VALUE",
@@ -37,15 +37,19 @@ def figure(number, store_dir, out_dir, where, sweep, model_version) -> None:
     4         viscosity against c, (a) nu = 0, (b) nu >= 10 (sd runs; dilute curves)
     5         N1/(mu gammadot) against c, likewise
     clusters  mean cluster size <m> at c = 0.4, N = 100 against zeta (sd runs)
+    tradeoff  error against cost of every numerical knob (configs/tradeoff*.toml)
     """
     try:
-        if number in ("2", "3"):
+        if number == "tradeoff":
+            from ..figures.tradeoff import DEFAULT_STORE, make_figure
+            paths = make_figure(store_dir or DEFAULT_STORE, out_dir, where=where, sweep=sweep)
+        elif number in ("2", "3"):
             from ..figures.dilute import make_figure
-            paths = make_figure(int(number), store_dir, out_dir, where=where, sweep=sweep,
+            paths = make_figure(int(number), store_dir or "results/store", out_dir, where=where, sweep=sweep,
                                 model_version=model_version)
         else:
             from ..figures.sd import make_figure
-            paths = make_figure(number, store_dir, out_dir, where=where, sweep=sweep,
+            paths = make_figure(number, store_dir or "results/store", out_dir, where=where, sweep=sweep,
                                 model_version=model_version)
     except InputError as exc:
         raise FigureInputError(" ".join(str(exc).split("\n"))) from None

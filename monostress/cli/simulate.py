@@ -8,6 +8,7 @@ import sys
 
 import click
 
+from ..fidelity import DEFAULT, LEVELS, resolve
 from .common import bad
 from .sweep import STORE_HELP
 
@@ -16,7 +17,8 @@ FORMATS = ("table", "json")
 JSON_KEYS = ("eta", "eta_err", "n1", "n1_err", "n2", "n2_err", "steps", "wall_s", "contacts_mean",
              "min_gap", "overlap_corrections")
 #: option name -> setting name (monostress.sd.simulate.SETTINGS)
-SETTING_OPTIONS = {"--dt": "dt", "--contact": "contact", "--far-field": "far_field", "--lub-cutoff": "lub_cutoff",
+SETTING_OPTIONS = {"--dt": "dt", "--contact": "contact", "--far-field": "far_field",
+                   "--far-field-every": "far_field_every", "--lub-cutoff": "lub_cutoff",
                    "--ewald-tol": "ewald_tol", "--iterations": "iterations", "--overlap-every": "overlap_every",
                    "--discard": "discard", "--block": "block", "--save-every": "save_every"}
 
@@ -38,11 +40,15 @@ def _nu(text: str) -> float:
 @click.option("--n", "n", type=int, default=25, show_default=True, help="Spheres per cell, >= 2.")
 @click.option("--strain", type=float, default=200.0, show_default=True, help="Strain units, > 0.")
 @click.option("--seed", type=int, default=1, show_default=True, help="Seed of the initial configuration, >= 0.")
+@click.option("--fidelity", type=click.Choice(LEVELS), default=DEFAULT, show_default=True,
+              help="Preset of the numerical settings (docs/tradeoffs.md); the options below override it.")
 @click.option("--dt", type=float, default=None, help="RK4 time step [default 0.01].")
 @click.option("--contact", type=click.Choice(("paper", "iterated", "exact")), default=None,
               help="Contact-force method [default exact].")
 @click.option("--far-field", "far_field", type=click.Choice(("ewald", "none")), default=None,
               help="Far field: periodic Ewald SD mobility, or none (lubrication only) [default ewald].")
+@click.option("--far-field-every", type=int, default=None,
+              help="Rebuild the Ewald mobility once every K steps (0: at every RK4 stage) [default 0].")
 @click.option("--lub-cutoff", type=float, default=None, help="Lubrication cut-off on s [default 4].")
 @click.option("--ewald-tol", type=float, default=None, help="Ewald relative tolerance [default 1e-8].")
 @click.option("--iterations", type=int, default=None, help="Corrections of the iterated method [default 3].")
@@ -54,7 +60,7 @@ def _nu(text: str) -> float:
 @click.option("--force", is_flag=True, help="Recompute even if the store holds this run.")
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default="table", show_default=True)
 @click.option("--no-progress", is_flag=True, help="No progress bar on stderr.")
-def simulate(c, zeta, nu_text, n, strain, seed, store_dir, force, fmt, no_progress, **opts) -> None:
+def simulate(c, zeta, nu_text, n, strain, seed, fidelity, store_dir, force, fmt, no_progress, **opts) -> None:
     """Run one SD simulation (or read it from the store if it is there), print mean eta, N1, N2
     with block error bars (standard error of the block means)."""
     from ..errors import InputError
@@ -74,10 +80,12 @@ def simulate(c, zeta, nu_text, n, strain, seed, store_dir, force, fmt, no_progre
         key = str(exc).split(" ", 1)[0]
         opt = next((o for o, s in SETTING_OPTIONS.items() if s == key), "--" + key)
         raise bad(opt, str(exc)) from None
-    if settings.get("dt", sim.SETTINGS["dt"][1]) > strain:
+    if resolve("sd", fidelity, settings).get("dt", sim.SETTINGS["dt"][1]) > strain:
         raise bad("--strain", f"{strain!r} is shorter than one time step (strain >= dt)")
 
-    data = {"kind": "sd", "name": "simulate",
+    for _, note in sim.advisories(c, nu):
+        click.echo(f"warning: {note}", err=True)
+    data = {"kind": "sd", "name": "simulate", "fidelity": fidelity,
             "axes": {"c": [c], "zeta": [zeta], "nu": [nu], "n": [n], "strain": [strain], "seed": [seed]},
             "settings": settings}
     cfg = parse_config(data, source="simulate")
@@ -99,7 +107,7 @@ def simulate(c, zeta, nu_text, n, strain, seed, store_dir, force, fmt, no_progre
     for k in ("steps", "overlap_corrections", "nblocks", "contact_nonconverged"):
         if k in out and math.isfinite(out[k]):
             out[k] = int(out[k])
-    meta = {"run_id": spec.run_id, "store": str(store.root), "from_store": not res.ok,
+    meta = {"run_id": spec.run_id, "store": str(store.root), "from_store": not res.ok, "fidelity": fidelity,
             "c": c, "zeta": zeta, "nu": "inf" if math.isinf(nu) else nu, "n": n, "strain": strain, "seed": seed,
             **{k: v for k, v in spec.settings.items()}}
     if fmt == "json":
@@ -108,7 +116,7 @@ def simulate(c, zeta, nu_text, n, strain, seed, store_dir, force, fmt, no_progre
         return
     nb = out.get("nblocks", 0)
     click.echo(f"sd run {spec.run_id[:10]} ({'from the store' if meta['from_store'] else 'computed'}; store {store.root})")
-    click.echo(f"  c={c:g} zeta={zeta:g} nu={nu:g} n={n} strain={strain:g} seed={seed} "
+    click.echo(f"  c={c:g} zeta={zeta:g} nu={nu:g} n={n} strain={strain:g} seed={seed} fidelity={fidelity} "
                + " ".join(f"{k}={v}" for k, v in spec.settings.items()))
     for k in ("eta", "n1", "n2"):
         click.echo(f"  {k:<4} = {out[k]: .6f} +- {out[k + '_err']:.6f}  (std of {nb} block means {out[k + '_std']:.6f})")

@@ -20,6 +20,10 @@ def _describe(spec, names) -> str:
     return " ".join(f"{n}={_fmt(vals[n])}" for n in names)
 
 
+def _fidelity_note(cfg) -> str:
+    return f", fidelity {cfg.fidelity}" if cfg.fidelity else ""
+
+
 @click.command("sweep")
 @click.argument("config", type=click.Path(dir_okay=False))
 @click.option("--store", "store_dir", type=click.Path(file_okay=False), help=STORE_HELP)
@@ -52,13 +56,16 @@ def sweep(config, store_dir, jobs, executor, scheduler, force, dry_run, no_progr
         if scheduler is not None:
             check_address(scheduler)
     cfg = load_config(config)
+    for note in cfg.advisories():
+        click.echo(f"warning: {note}", err=True)
     store = RunStore(resolve_store(store_dir, cfg))
     swept = [a.name for a in cfg.axes]
     if dry_run:
         plan = plan_sweep(cfg, store, force=force)
         labels = plan.labels()
         click.echo(f"sweep {cfg.name}: {len(plan.runs)} runs of kind {cfg.kind} "
-                   f"(model {cfg.model_version}); store {store.root} [dry run: nothing is run or written]")
+                   f"(model {cfg.model_version}{_fidelity_note(cfg)}); store {store.root} "
+                   f"[dry run: nothing is run or written]")
         for spec in plan.runs:
             click.echo(f"  {labels[spec.run_id]:<6} {spec.run_id[:10]}  {_describe(spec, swept)}")
         click.echo(f"would run {len(plan.todo)} (new {len(plan.new)}, retry failed {len(plan.retry)}, "
@@ -78,7 +85,8 @@ def sweep(config, store_dir, jobs, executor, scheduler, force, dry_run, no_progr
         if any(res.recovered.values()):
             click.echo(f"cleaned up after an interrupted sweep: {res.recovered['tmp_removed']} unfinished "
                        f"entries removed, {res.recovered['old_restored']} replaced entries restored")
-        click.echo(f"sweep {cfg.name}: {len(plan.runs)} runs of kind {cfg.kind} (model {cfg.model_version}); "
+        click.echo(f"sweep {cfg.name}: {len(plan.runs)} runs of kind {cfg.kind} (model {cfg.model_version}"
+                   f"{_fidelity_note(cfg)}); "
                    f"{len(plan.done)} already done, {len(plan.todo)} to run "
                    f"({ex.describe()}); store {store.root}")
 

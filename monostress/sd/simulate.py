@@ -25,6 +25,7 @@ import json
 import math
 import os
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -60,6 +61,33 @@ SETTINGS = {
 }
 
 CHOICES = {"contact": CONTACT_METHODS, "far_field": FAR_FIELDS}
+
+
+#: Above this area fraction rolling spheres (nu = inf) jam: the paper's simulations could not be
+#: run there ("nu = inf ... up to c = 0.4"; they used nu = 10 above), and neither can ours
+#: without many step halvings or an overlap failure.
+ROLLING_JAM_C = 0.4
+#: The largest area fraction the paper simulated.
+PAPER_C_MAX = 0.6
+
+
+class ModelWarning(UserWarning):
+    """The run is allowed but outside the range where the model has been shown to be meaningful."""
+
+
+def advisories(c: float, nu: float) -> list[tuple[str, str]]:
+    """``(parameter, message)`` for every way (c, nu) lies outside the validated range (not an
+    error: the run goes ahead; ``monostress sweep``/``simulate`` print these, :func:`simulate`
+    warns with :class:`ModelWarning`)."""
+    out = []
+    if math.isinf(nu) and c > ROLLING_JAM_C:
+        out.append(("nu", f"nu = inf at c = {c:g} > {ROLLING_JAM_C:g}: rolling spheres jam there (the paper "
+                          f"could not simulate it and used nu = 10 above c = 0.4); expect step halvings, "
+                          f"PGS non-convergence or an overlap failure"))
+    if c > PAPER_C_MAX:
+        out.append(("c", f"c = {c:g} is above the paper's largest c = {PAPER_C_MAX:g}: the pairwise lubrication "
+                         f"and random-start protocol are unvalidated there (refused at c >= pi/4)"))
+    return out
 
 
 class SimulationError(RuntimeError):
@@ -215,6 +243,8 @@ def simulate(c: float, zeta: float, nu: float, n: int = 25, strain: float = 200.
     (before anything runs) and :class:`SimulationError` if the run breaks down."""
     check_params(c, zeta, nu, n, strain, seed)
     s = check_settings(settings)
+    for _, message in advisories(c, nu):
+        warnings.warn(message, ModelWarning, stacklevel=2)
     steps = int(round(strain / s["dt"]))
     if steps < 1:
         raise InputError(f"strain = {strain} is shorter than one step dt = {s['dt']}")

@@ -18,10 +18,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .. import fidelity as _fidelity
 from ..errors import InputError
 from .kinds import Kind, did_you_mean, format_value, get_kind, kind_names
 
-TOP_KEYS = ("kind", "name", "description", "axes", "zip", "settings", "store", "model_version", "sweep")
+TOP_KEYS = ("kind", "name", "description", "fidelity", "axes", "zip", "settings", "store", "model_version",
+            "sweep")
 STORE_KEYS = ("path",)
 HELPERS = ("logspace", "geomspace", "linspace", "range", "values")
 MAX_REPORTED = 60
@@ -80,6 +82,7 @@ class SweepConfig:
     store: str | None = None
     source: str | None = None
     origins: dict[str, str] = field(default_factory=dict)  # fixed names -> TOML path
+    fidelity: str | None = None    # the preset the settings started from (monostress.fidelity)
 
     @property
     def kind_obj(self) -> Kind:
@@ -89,6 +92,18 @@ class SweepConfig:
         """The grid: the product of the product axes and zip groups, in TOML order (the last
         factor varies fastest)."""
         return list(_points(self.axes, self.fixed, self.settings, self.origins, self.kind_obj))
+
+    def advisories(self) -> list[str]:
+        """The kind's warnings for this grid (``path: message``, each once): points that run but lie
+        outside the model's validated range."""
+        kind = self.kind_obj
+        if kind.advise is None:
+            return []
+        out: dict[str, None] = {}
+        for pt in self.points():
+            for name, msg in kind.advise(pt.params, pt.settings) or ():
+                out.setdefault(f"{pt.origin.get(name, name)}: {msg}", None)
+        return list(out)
 
     def __len__(self) -> int:
         n = 1
@@ -104,6 +119,8 @@ class SweepConfig:
         out: dict[str, Any] = {"kind": self.kind, "name": self.name, "model_version": self.model_version}
         if self.description:
             out["description"] = self.description
+        if self.fidelity is not None:
+            out["fidelity"] = self.fidelity
         axes = {a.name: list(a.values) for a in self.axes if a.group is None}
         axes.update({k: v for k, v in self.fixed.items() if k not in setting_names})
         out["axes"] = axes
@@ -305,6 +322,20 @@ def parse_config(data: Mapping[str, Any], *, source: str | None = None) -> Sweep
                         f"repeats row {rows[row]}")
                 rows.setdefault(row, str(i))
 
+    # the fidelity preset: its settings first, then the explicit ones override it knob by knob
+    level = data.get("fidelity")
+    if level is not None:
+        try:
+            level = _fidelity.check_level(kind.name, level)
+        except InputError as exc:
+            err(f"fidelity: {exc}")
+            level = None
+    if level is not None:
+        for key, value in _fidelity.preset(kind.name, level).items():
+            if key not in where:
+                settings[key] = setting_params[key].coerce(value)
+                origins[key] = f"fidelity {level!r}"
+
     # settings
     for key, value in given_settings.items():
         path = f"settings.{key}"
@@ -348,7 +379,7 @@ def parse_config(data: Mapping[str, Any], *, source: str | None = None) -> Sweep
 
     cfg = SweepConfig(kind=kind.name, name=sweep_name, axes=tuple(axes), fixed=fixed, settings=settings,
                       model_version=model_version, description=description, store=store_path,
-                      source=source, origins=origins)
+                      source=source, origins=origins, fidelity=level)
 
     # the kind-level validator, once per grid point; messages de-duplicated by path
     if kind.validate is not None:

@@ -177,6 +177,8 @@ class Kind:
             zero-argument callable returning one (lazy import).
         validate: optional kind-level validator (see :data:`Validator`), run after the per-value
             checks pass.
+        advise: optional, like ``validate`` but for warnings: the points it names are outside the
+            range where the model is validated but still run (``monostress sweep`` prints them).
         tables: extra tables a run may write, ``{table_name: pyarrow.Schema}`` (without the
             ``prov.run_id`` column, which the store adds).
         headline: result names ``monostress db`` shows by default.
@@ -189,6 +191,7 @@ class Kind:
     model_version: str | Callable[[], str]
     settings: tuple[Param, ...] | Callable[[], Iterable[Param]] = ()
     validate: Validator | None = None
+    advise: Validator | None = None
     tables: Mapping[str, Any] = field(default_factory=dict)
     headline: tuple[str, ...] = ()
     description: str = ""
@@ -385,6 +388,11 @@ def _sd_validate(params: Mapping[str, Any], settings: Mapping[str, Any]):
                          f"{format_value(settings['dt'])}")
 
 
+def _sd_advise(params: Mapping[str, Any], settings: Mapping[str, Any]):
+    from ..sd import simulate as sim
+    yield from sim.advisories(params["c"], params["nu"])
+
+
 def _sd_tables():
     import pyarrow as pa
     series = pa.schema([("step", pa.int64()), ("strain", pa.float64()), ("eta", pa.float64()),
@@ -412,6 +420,7 @@ SD = register_kind(Kind(
     model_version=_sd_version,
     settings=_sd_settings,
     validate=_sd_validate,
+    advise=_sd_advise,
     tables=_sd_tables(),
     headline=("eta", "eta_err", "n1", "n1_err", "n2", "cluster_mean"),
     description="Stokesian Dynamics of the sheared periodic monolayer: eta, N1, N2 with block errors",

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any, Callable
 
+from .. import fidelity
 from .config import SweepConfig
 from .executor import ExecutorLost, ProcessExecutor, available_cores
 from .plan import Plan, RunSpec, expand, make_plan
@@ -114,7 +115,8 @@ def run_sweep(config: SweepConfig, store: RunStore, *, jobs: int | None = None, 
         result = SweepResult(config, store, plan, jobs, recovered=recovered)
         started = utc_now()
         prov = {"model_version": config.model_version, "code_version": code_version(),
-                "git_commit": git_commit(), "packages": package_versions(), "sweep": config.name}
+                "git_commit": git_commit(), "packages": package_versions(), "sweep": config.name,
+                "fidelity": config.fidelity or fidelity.DEFAULT}
         result.snapshot = store.save_sweep(_snapshot(config, plan, store, jobs, force, started, prov,
                                                      executor),
                                            config.name, started)

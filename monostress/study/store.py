@@ -70,6 +70,7 @@ SUMMARY_TAIL = pa.schema([
     ("prov.host", pa.string()),
     ("prov.timestamp_utc", pa.timestamp("us", tz="UTC")),
     ("prov.sweep", pa.string()),
+    ("prov.fidelity", pa.string()),
     ("prov.store_schema", pa.int32()),
 ])
 

@@ -178,7 +178,7 @@ def test_store_without_sd_runs_exits_2_with_one_line(copy_store, tmp_path):
     assert "configs/fig4_5.toml" in r.stderr
     assert not (tmp_path / "figs").exists()
     r = invoke("figure", "6")
-    assert r.exit_code == 2 and "'6' is not one of '2', '3', '4', '5', 'clusters'" in r.stderr
+    assert r.exit_code == 2 and "'6' is not one of '2', '3', '4', '5', 'clusters', 'tradeoff'" in r.stderr
 
 
 def fake_run(store, params, settings, blocks):

@@ -1,0 +1,76 @@
+"""Fidelity presets: named bundles of numerical settings, chosen from the trade-off study.
+
+``fidelity = "fast" | "paper" | "accurate"`` in a sweep config (or ``--fidelity`` on
+``monostress simulate`` and ``monostress dilute``) starts from the preset's settings; any
+setting given explicitly (``[settings]``, an axis, an option) overrides the preset knob by knob.
+``paper`` is the defaults. Each preset is the cheapest combination that the trade-off study
+(``configs/tradeoff.toml``, ``configs/tradeoff_dilute.toml``; ``monostress figure tradeoff``;
+docs/tradeoffs.md) shows reaching the accuracy stated in :data:`ACCURACY` (the README quotes it).
+
+A preset only fixes settings, so a run's identity is its settings as always (a ``paper`` run
+and a run with the default settings are the same run); the preset's name is recorded beside each
+run (``prov.fidelity``) and in every saved sweep config.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from .errors import InputError
+
+LEVELS = ("fast", "paper", "accurate")
+DEFAULT = "paper"
+
+#: kind -> level -> settings that differ from the kind's defaults.
+PRESETS: dict[str, dict[str, dict[str, Any]]] = {
+    "sd": {
+        # 4x fewer steps, the Ewald mobility rebuilt once every 5 steps to 1e-6 (lubrication and
+        # contacts stay exact at every stage): docs/tradeoffs.md section 3
+        "fast": {"dt": 0.04, "far_field_every": 5, "ewald_tol": 1e-6},
+        "paper": {},
+        # half the time step, Ewald to 1e-10, lubrication out to s = 5
+        "accurate": {"dt": 0.005, "ewald_tol": 1e-10, "lub_cutoff": 5.0},
+    },
+    "dilute": {
+        "fast": {"ode_rtol": 1e-8, "quad_rtol": 1e-6, "grid_per_unit": 50},
+        "paper": {},
+        "accurate": {"ode_rtol": 1e-13, "quad_rtol": 1e-11, "grid_per_unit": 200},
+    },
+}
+
+#: kind -> level -> the accuracy the trade-off study backs (docs/tradeoffs.md).
+ACCURACY: dict[str, dict[str, str]] = {
+    "sd": {
+        "fast": "mean eta within 1% and N1 within 0.03 of `paper` (bias below the statistical error "
+                "of the paper protocol)",
+        "paper": "time-step and truncation errors below 1e-3 in eta (the statistical error dominates)",
+        "accurate": "reference for the bias of `paper`",
+    },
+    "dilute": {
+        "fast": "k and N1/(c^2 mu gammadot) to 1e-5 absolute",
+        "paper": "k and N1/(c^2 mu gammadot) to 1e-8 absolute",
+        "accurate": "k and N1/(c^2 mu gammadot) to 1e-10 absolute",
+    },
+}
+
+
+def check_level(kind: str, level: Any) -> str:
+    """``level`` if ``kind`` has that preset; :class:`InputError` with the allowed values
+    otherwise (the caller prefixes the key or option, ``fidelity`` or ``--fidelity``)."""
+    if kind not in PRESETS:
+        raise InputError(f"kind '{kind}' has no fidelity presets (kinds with presets: "
+                         f"{', '.join(sorted(PRESETS))})")
+    if not isinstance(level, str) or level not in PRESETS[kind]:
+        raise InputError(f"{level!r} is not one of {', '.join(LEVELS)}")
+    return level
+
+
+def preset(kind: str, level: str) -> dict[str, Any]:
+    """The settings of preset ``level`` of ``kind`` that differ from the defaults."""
+    return dict(PRESETS[kind][check_level(kind, level)])
+
+
+def resolve(kind: str, level: str | None, explicit: Mapping[str, Any]) -> dict[str, Any]:
+    """The preset's settings overridden by ``explicit`` (the settings given knob by knob)."""
+    return {**preset(kind, level or DEFAULT), **explicit}
