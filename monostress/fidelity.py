@@ -25,12 +25,14 @@ DEFAULT = "paper"
 #: kind -> level -> settings that differ from the kind's defaults.
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "sd": {
-        # 4x fewer steps, the Ewald mobility rebuilt once every 5 steps to 1e-6 (lubrication and
-        # contacts stay exact at every stage): docs/tradeoffs.md section 3
-        "fast": {"dt": 0.04, "far_field_every": 5, "ewald_tol": 1e-6},
+        # 4x fewer steps with stage-consistent contacts (no deep overlaps at the large step), the
+        # Ewald mobility to 1e-4 and rebuilt once every 5 steps (lubrication and contacts stay
+        # exact at every stage): docs/tradeoffs.md section 3
+        "fast": {"dt": 0.04, "far_field_every": 5, "ewald_tol": 1e-4, "contact": "staged"},
         "paper": {},
-        # half the time step, Ewald to 1e-10, lubrication out to s = 5
-        "accurate": {"dt": 0.005, "ewald_tol": 1e-10, "lub_cutoff": 5.0},
+        # half the time step, Ewald to 1e-10, lubrication out to s = 6 (the cut-off is the
+        # largest deterministic error of `paper`)
+        "accurate": {"dt": 0.005, "ewald_tol": 1e-10, "lub_cutoff": 6.0},
     },
     "dilute": {
         "fast": {"ode_rtol": 1e-8, "quad_rtol": 1e-6, "grid_per_unit": 50},

@@ -35,6 +35,14 @@ Methods (``CONTACT_METHODS``):
   and |t| <= nu lambda with sigma = 0 while |t| < nu lambda and t = nu lambda sign(sigma) when
   sliding. Solved by block projected Gauss-Seidel over the contacts (2 x 2 exact local
   problems) to a relative tolerance.
+* ``staged``: ``exact`` with the speculative gap taken at the start of the time step for every
+  RK4 stage, and the step's own length h: lambda >= 0 _|_ w + (gap_0 - zeta)/h >= 0, where
+  gap_0 is the pair's gap in the configuration the step starts from (a pair first met at a later
+  stage uses its own gap). Every stage velocity then satisfies the same bound on the approach
+  of each pair, so the stage positions x0 + (h/2) k1, x0 + (h/2) k2, x0 + h k3 and the RK4
+  combination (a convex combination of k1 ... k4) all keep gap >= zeta to first order in h:
+  no stage overlaps, so steps are seldom split (docs/sd.md section 4). At the first stage it is
+  ``exact``; the two agree as h -> 0.
 """
 
 from __future__ import annotations
@@ -47,7 +55,9 @@ import numpy as np
 
 from .nearfield import find_pairs
 
-CONTACT_METHODS = ("paper", "iterated", "exact")
+CONTACT_METHODS = ("paper", "iterated", "exact", "staged")
+#: Methods solving the complementarity problem (speculative gap constraint, PGS).
+COMPLEMENTARITY = ("exact", "staged")
 #: Relative tolerance of "touching" for the paper's methods: gap <= zeta (1 + TOUCH).
 TOUCH = 1e-6
 
@@ -244,9 +254,11 @@ class ContactSolution:
 
 
 def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *, dt: float = 0.01,
-                   iterations: int = 3, tol: float = 1e-10, max_sweeps: int = 1000) -> ContactSolution:
+                   iterations: int = 3, tol: float = 1e-10, max_sweeps: int = 1000,
+                   speculative_gap: np.ndarray | None = None) -> ContactSolution:
     """Contact forces for the candidate contacts ``ct`` given the factorised SD ``system``
-    (:class:`.solve.System`) at the same configuration."""
+    (:class:`.solve.System`) at the same configuration. ``speculative_gap`` (``staged``: the
+    pairs' gaps at the start of the step) replaces ``ct.gap`` in the speculative constraint."""
     nsph = system.n
     gd = system.shear_rate
     tangential = nu > 0.0
@@ -259,11 +271,11 @@ def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *,
     u_inf = ambient(ct, gd, tangential)
     rel0 = jm @ system.v_shear + u_inf
     sweeps = 0
-    if method == "exact":
+    if method in COMPLEMENTARITY:
         d = jm @ system.response(jm.T)
         d = 0.5 * (d + d.T)
         q = np.zeros(jm.shape[0])
-        b = (ct.gap - zeta) / dt
+        b = ((ct.gap if speculative_gap is None else speculative_gap) - zeta) / dt
         sweeps = _pgs(d, rel0, b, float(nu), tangential, tol, max_sweeps, q)
         lam = q[:p].copy()
         t = -q[p:].copy() if tangential else None

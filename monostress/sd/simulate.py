@@ -34,7 +34,7 @@ import pandas as pd
 
 from ..errors import InputError, OverlapError
 from .cell import C_MAX, box_side, mean_cluster_size, random_configuration, reset_strain
-from .contact import CONTACT_METHODS, TOUCH, candidates, push_apart, solve_contacts
+from .contact import COMPLEMENTARITY, CONTACT_METHODS, TOUCH, candidates, push_apart, solve_contacts
 from .farfield import ewald_setup
 from .integrate import State, rk4_step
 from .nearfield import DEFAULT_CUTOFF
@@ -46,7 +46,8 @@ MODEL_VERSION = "sd-1"
 #: Numerical settings: name -> (type, default, lower, upper, meaning); closed ranges.
 SETTINGS = {
     "dt": (float, 0.01, 1e-5, 0.1, "RK4 time step, strain units"),
-    "contact": (str, "exact", None, None, "contact forces: paper (eqs 3.1-3.2) | iterated | exact"),
+    "contact": (str, "exact", None, None, "contact forces: paper (eqs 3.1-3.2) | iterated | exact | staged "
+                                          "(exact, speculative gap of the step's start for every RK4 stage)"),
     "far_field": (str, "ewald", None, None, "far field: ewald (periodic SD mobility) | none (lubrication only)"),
     "far_field_every": (int, 0, 0, 100000,
                         "0: the Ewald mobility is rebuilt at every RK4 stage (exact); k >= 1: once every k "
@@ -161,8 +162,18 @@ class Model:
         self._step = 0
         self.box = box_side(n, c)
         # exact contacts look ahead one step (speculative contact; |w| < 4 for any pair that matters)
-        self.reach = zeta + 4.0 * settings["dt"] if settings["contact"] == "exact" else zeta * (1.0 + 2.0 * TOUCH)
+        self.reach = zeta + 4.0 * settings["dt"] if settings["contact"] in COMPLEMENTARITY \
+            else zeta * (1.0 + 2.0 * TOUCH)
         self._far = None
+        self.staged = settings["contact"] == "staged"
+        self._h = settings["dt"]    # length of the (sub)step being taken (staged contacts)
+        self._base = None           # staged: {(i, j): gap} at the start of that (sub)step
+
+    def begin_substep(self, h: float) -> None:
+        """Called before every RK4 (sub)step of length ``h`` (halved steps included): the staged
+        contact method takes the speculative gaps of the configuration it starts from."""
+        self._h = h
+        self._base = None
 
     def new_step(self) -> None:
         """Called before each time step: with ``far_field_every = k``, the first evaluation of
@@ -181,8 +192,14 @@ class Model:
         if self.far_every:
             self._far = system.far
         ct = candidates(pos, self.box, g, self.reach)
-        sol = solve_contacts(system, ct, self.zeta, self.nu, s["contact"], dt=s["dt"],
-                             iterations=s["iterations"])
+        spec = None
+        if self.staged:
+            keys = list(zip(ct.i.tolist(), ct.j.tolist()))
+            if self._base is None:
+                self._base = dict(zip(keys, ct.gap.tolist()))
+            spec = np.array([self._base.get(key, gap) for key, gap in zip(keys, ct.gap.tolist())])
+        sol = solve_contacts(system, ct, self.zeta, self.nu, s["contact"], dt=self._h if self.staged else s["dt"],
+                             iterations=s["iterations"], speculative_gap=spec)
         res = result(system, pos, self.box, sol.force, sol.dipole)
         r = system.pairs[2]
         gaps = np.hypot(r[:, 0], r[:, 1]) - 2.0
@@ -314,17 +331,18 @@ def autocorrelation_time(x: np.ndarray) -> float:
 MAX_HALVINGS = 5
 
 
-def _step(velocity, state, dt, box, rate, k, depth=0):
+def _step(model, velocity, state, dt, box, rate, k, depth=0):
     """One RK4 step, split in halves where a stage position overlaps (counted: the number of
     extra steps taken). Steps without overlap are exactly :func:`rk4_step`."""
     try:
+        model.begin_substep(dt)
         return rk4_step(velocity, state, dt, box, rate), 0
     except OverlapError as exc:
         if depth >= MAX_HALVINGS:
             raise SimulationError(f"spheres overlap in the RK4 stages of step {k + 1} (strain "
                                   f"{state.time:.6g}) even at dt/{2 ** depth:g}: {exc}") from None
-    mid, n1 = _step(velocity, state, 0.5 * dt, box, rate, k, depth + 1)
-    end, n2 = _step(velocity, mid, 0.5 * dt, box, rate, k, depth + 1)
+    mid, n1 = _step(model, velocity, state, 0.5 * dt, box, rate, k, depth + 1)
+    end, n2 = _step(model, velocity, mid, 0.5 * dt, box, rate, k, depth + 1)
     return end, n1 + n2 + 1
 
 
@@ -372,7 +390,7 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, progres
     for k in range(k0, steps):
         first.clear()
         model.new_step()
-        new, n_sub = _step(velocity, state, dt, box, model.shear_rate, k)
+        new, n_sub = _step(model, velocity, state, dt, box, model.shear_rate, k)
         substeps += n_sub
         ev = first[0]
         for name in cols:

@@ -71,7 +71,7 @@ def _with_a_closing_pair(n, c, zeta):
     return pos
 
 
-@pytest.mark.parametrize("method", ["exact", "paper"])
+@pytest.mark.parametrize("method", ["exact", "paper", "staged"])
 def test_mirror_image_under_reversed_shear_gives_the_same_eta_and_n1(method):
     """x -> -x with the shear reversed is the mirror image of the whole problem (contacts and
     friction included): eta = Sigma_12/gammadot, N1 and N2 are the same at every step."""
@@ -99,6 +99,31 @@ def test_contact_methods_keep_the_gap():
     for s in (ex, pa):
         assert s["min_gap"] >= 1e-3 * (1 - 1e-9) and s["contact_nonconverged"] == 0
         assert s["contacts_mean"] > 0
+
+
+def test_staged_contacts_agree_with_exact_and_keep_the_gap_at_large_dt():
+    """``staged`` differs from ``exact`` only in the speculative gap of the later RK4 stages of
+    a step in which a contact closes: the two stress series agree to 8e-4 and 7e-4 (relative)
+    with a closing pair at dt = 0.01 and 0.0025 (the difference is how one closing event is
+    discretised, not an error that shrinks with dt; at c = 0.6, N = 25: 3e-5 rms over the first
+    strain unit). At dt = 0.04 the staged constraint keeps every stage outside the contact gap to
+    first order, so the deepest overlap left for push-back is several times shallower (measured
+    0.05 % against 3.6 % of zeta at c = 0.6, N = 25)."""
+    n, c, zeta, nu = 9, 0.3, 1e-2, 1.0
+    pos = _with_a_closing_pair(n, c, zeta)
+    diff = []
+    for dt in (0.01, 0.0025):
+        runs = {m: sim.run(sim.Model(n, c, zeta, nu, sim.check_settings(
+            {"contact": m, "dt": dt, "discard": 0.0, "block": 0.1})), pos, int(round(0.4 / dt))) for m in ("exact", "staged")}
+        ex, st = runs["exact"].steps, runs["staged"].steps
+        assert np.max(ex["contacts"]) > 0
+        diff.append(np.max(np.abs(st["eta"] - ex["eta"]) / ex["eta"]))
+    assert max(diff) < 1.5e-3, diff
+    kw = dict(c=0.6, zeta=1e-3, nu=10.0, n=25, seed=1)
+    big = dict(kw, dt=0.04, strain=3.0, block=1.0)
+    ex, st = _short(contact="exact", **big).summary, _short(contact="staged", **big).summary
+    assert st["max_overlap_depth"] < 0.5 * ex["max_overlap_depth"], (st["max_overlap_depth"], ex["max_overlap_depth"])
+    assert st["min_gap"] > 0.99e-3 and ex["min_gap"] > 0.9e-3
 
 
 def test_block_statistics():
@@ -176,15 +201,25 @@ def test_steps_whose_stages_overlap_are_halved():
             raise OverlapError("overlapping")
         return np.column_stack([2.0 - pos[:, 0], np.zeros(len(pos))])
 
+    class Steps:                       # records the (sub)step lengths the model is told of
+        def __init__(self):
+            self.h = []
+
+        def begin_substep(self, h):
+            self.h.append(h)
+
     s0 = State(np.array([[0.0, 0.5]]), 0.0)
-    ok, n = sim._step(velocity, s0, 0.5, 100.0, 1.0, 0)
+    m = Steps()
+    ok, n = sim._step(m, velocity, s0, 0.5, 100.0, 1.0, 0)
     assert n == 0 and np.array_equal(ok.pos, rk4_step(velocity, s0, 0.5, 100.0).pos)
-    new, n = sim._step(velocity, s0, 1.5, 100.0, 1.0, 0)
+    m.h.clear()
+    new, n = sim._step(m, velocity, s0, 1.5, 100.0, 1.0, 0)
     half = rk4_step(velocity, rk4_step(velocity, s0, 0.75, 100.0), 0.75, 100.0)
     assert n == 1 and np.array_equal(new.pos, half.pos) and new.time == pytest.approx(1.5)
+    assert m.h == [1.5, 0.75, 0.75]
 
     def always(pos, gamma):
         raise OverlapError("overlapping")
 
     with pytest.raises(sim.SimulationError, match="even at dt/32"):
-        sim._step(always, s0, 0.01, 100.0, 1.0, 7)
+        sim._step(m, always, s0, 0.01, 100.0, 1.0, 7)
