@@ -35,7 +35,11 @@ integrated autocorrelation time.
 
 Outputs: ``fig_tradeoff.png/.pdf/.csv`` (SD: signed bias +- 2 se against cost, one column per
 c, rows eta and N1, and the deterministic error on a log axis), ``fig_tradeoff_dilute.*``
-(log-log error against cost) and ``tradeoff_runlength.csv``.
+(log-log error against cost), ``tradeoff_runlength.csv`` and ``tradeoff_tables.md`` (the tables
+of docs/tradeoffs.md).
+
+Reading the definitions of a changed knob needs the kinds' default settings
+(``monostress.sd.simulate``, ``monostress.dilute``): imported, nothing is computed.
 """
 
 from __future__ import annotations
@@ -350,6 +354,26 @@ def draw_dilute(df: pd.DataFrame):
     return fig
 
 
+def _g(x: float, digits: int = 2) -> str:
+    return "–" if not np.isfinite(x) else f"{x:.{digits}g}"
+
+
+def markdown_tables(sd: pd.DataFrame, dl: pd.DataFrame | None) -> str:
+    """The tables of docs/tradeoffs.md: one row per SD run (per c, nu) and per dilute setting."""
+    out = ["| c | ν | N | knob | CPU s/strain | × paper | det. error η | det. error N1 | bias η ± se | "
+           "bias N1 ± se |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for _, r in sd.iterrows():
+        out.append(f"| {r['c']:g} | {_fmt(float(r['nu']))} | {r['n']} | {r['label']} | {r['cost_s_per_strain']:.3g} | "
+                   f"{_g(r['cost_ratio'])} | {_g(r['det_eta'])} | {_g(r['det_n1'])} | "
+                   f"{_g(r['bias_eta'])} ± {_g(r['bias_eta_se'])} | {_g(r['bias_n1'])} ± {_g(r['bias_n1_se'])} |")
+    if dl is not None and len(dl):
+        out += ["", "| dilute setting | CPU s/point | × paper | max \|Δk\| | max \|ΔN1\| |", "|---|---|---|---|---|"]
+        for _, r in dl.iterrows():
+            out.append(f"| {r['label']} | {r['cost_s_per_point']:.3g} | {_g(r['cost_ratio'])} | {_g(r['max_err_k'])} | "
+                       f"{_g(r['max_err_n1'])} |")
+    return "\n".join(out) + "\n"
+
+
 def make_figure(store: str | Path | RunStore, out_dir: str | Path, *, where: Sequence[str] = (),
                 sweep: str | None = None) -> list[Path]:
     """fig_tradeoff.* (sd), fig_tradeoff_dilute.* (if the store has dilute runs) and
@@ -367,4 +391,7 @@ def make_figure(store: str | Path | RunStore, out_dir: str | Path, *, where: Seq
     path = Path(out_dir) / "tradeoff_runlength.csv"
     with atomic_path(path) as tmp:
         rl.to_csv(tmp, index=False, float_format="%.6g")
-    return paths + [path]
+    md = Path(out_dir) / "tradeoff_tables.md"
+    with atomic_path(md) as tmp:
+        Path(tmp).write_text(markdown_tables(sd, dl), encoding="utf-8")
+    return paths + [path, md]

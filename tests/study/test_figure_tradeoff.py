@@ -106,10 +106,12 @@ def test_figure_command_writes_everything(store, tmp_path, cli):
     code, _, err = cli("figure", "tradeoff", "--store", store.root, "--out", tmp_path / "f")
     assert code == 0, err
     for name in ("fig_tradeoff.png", "fig_tradeoff.pdf", "fig_tradeoff.csv", "fig_tradeoff_dilute.png",
-                 "fig_tradeoff_dilute.csv", "tradeoff_runlength.csv"):
+                 "fig_tradeoff_dilute.csv", "tradeoff_runlength.csv", "tradeoff_tables.md"):
         assert (tmp_path / "f" / name).is_file(), name
     csv = pd.read_csv(tmp_path / "f" / "fig_tradeoff.csv")
     assert list(csv.columns) == tr.SD_COLUMNS and len(csv) == 5
+    md = (tmp_path / "f" / "tradeoff_tables.md").read_text()
+    assert md.count("\n| 0.3 | 0 |") == 5 and "| preset fast |" in md
 
 
 def test_empty_store_is_a_clear_error(tmp_path, cli):
