@@ -367,7 +367,7 @@ def markdown_tables(sd: pd.DataFrame, dl: pd.DataFrame | None) -> str:
                    f"{_g(r['cost_ratio'])} | {_g(r['det_eta'])} | {_g(r['det_n1'])} | "
                    f"{_g(r['bias_eta'])} ± {_g(r['bias_eta_se'])} | {_g(r['bias_n1'])} ± {_g(r['bias_n1_se'])} |")
     if dl is not None and len(dl):
-        out += ["", "| dilute setting | CPU s/point | × paper | max \|Δk\| | max \|ΔN1\| |", "|---|---|---|---|---|"]
+        out += ["", r"| dilute setting | CPU s/point | × paper | max \|Δk\| | max \|ΔN1\| |", "|---|---|---|---|---|"]
         for _, r in dl.iterrows():
             out.append(f"| {r['label']} | {r['cost_s_per_point']:.3g} | {_g(r['cost_ratio'])} | {_g(r['max_err_k'])} | "
                        f"{_g(r['max_err_n1'])} |")
