@@ -26,9 +26,10 @@ DEFAULT = "paper"
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "sd": {
         # 4x fewer steps with stage-consistent contacts (no deep overlaps at the large step), the
-        # Ewald mobility to 1e-4 and rebuilt once every 5 steps (lubrication and contacts stay
-        # exact at every stage): docs/tradeoffs.md section 3
-        "fast": {"dt": 0.04, "far_field_every": 5, "ewald_tol": 1e-4, "contact": "staged"},
+        # Ewald mobility to 1e-4 and built once per step (lubrication and contacts stay exact at
+        # every stage; reusing it over 0.2 strain units biases eta at c = 0.5 by +5 %):
+        # docs/tradeoffs.md section 3
+        "fast": {"dt": 0.04, "far_field_every": 1, "ewald_tol": 1e-4, "contact": "staged"},
         "paper": {},
         # half the time step, Ewald to 1e-10, lubrication out to s = 6 (the cut-off is the
         # largest deterministic error of `paper`)

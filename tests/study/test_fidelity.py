@@ -42,7 +42,7 @@ def test_config_preset_then_explicit_settings_then_axes():
     cfg = parse_config({**SD_BASE, "fidelity": "fast", "settings": {**SD_BASE["settings"], "dt": 0.02}})
     st = cfg.points()[0].settings
     assert st["dt"] == 0.02                                      # explicit beats the preset
-    assert st["far_field_every"] == 5 and st["ewald_tol"] == 1e-4  # the rest of the preset
+    assert st["far_field_every"] == 1 and st["ewald_tol"] == 1e-4  # the rest of the preset
     assert cfg.origins["ewald_tol"] == "fidelity 'fast'" and cfg.origins["dt"] == "settings.dt"
     swept = parse_config({**SD_BASE, "fidelity": "fast", "axes": {**SD_BASE["axes"], "ewald_tol": [1e-8, 1e-10]}})
     assert [p.settings["ewald_tol"] for p in swept.points()] == [1e-8, 1e-10]
@@ -92,7 +92,7 @@ def test_simulate_fidelity_is_applied_recorded_and_overridable(tmp_path):
     base = ["simulate", "--c", "0.3", "--zeta", "1e-3", "--n", "4", "--strain", "0.4", "--discard", "0",
             "--block", "0.1", "--no-progress", "--store", store, "--format", "json"]
     out = json.loads(CliRunner().invoke(monostress, [*base, "--fidelity", "fast"], catch_exceptions=False).output)
-    assert out["fidelity"] == "fast" and out["dt"] == 0.04 and out["far_field_every"] == 5 and out["steps"] == 10
+    assert out["fidelity"] == "fast" and out["dt"] == 0.04 and out["far_field_every"] == 1 and out["steps"] == 10
     assert out["contact"] == "staged"
     over = json.loads(CliRunner().invoke(monostress, [*base, "--fidelity", "fast", "--far-field-every", "0"],
                                          catch_exceptions=False).output)
