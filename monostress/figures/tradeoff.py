@@ -235,10 +235,10 @@ def run_length_table(store: RunStore, min_strain: float = 100.0, discard: float 
         s = series[series["prov.run_id"] == r["prov.run_id"]].sort_values("strain")
         s = s[s["strain"] >= discard]
         per_strain = float(r["result.wall_s"]) / float(r["param.strain"])
-        span = float(s["strain"].max() - discard) if len(s) else 0.0
+        span = float(r["param.strain"]) - discard
         for L in RUN_LENGTHS:
             b = L / 4.0
-            k = int(span // b)
+            k = int(span / b + 1e-9)
             if k < 2:
                 continue
             idx = ((s["strain"].to_numpy(float) - discard) // b).astype(int)
