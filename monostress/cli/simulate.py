@@ -83,7 +83,7 @@ def simulate(c, zeta, nu_text, n, strain, seed, fidelity, store_dir, force, fmt,
     if resolve("sd", fidelity, settings).get("dt", sim.SETTINGS["dt"][1]) > strain:
         raise bad("--strain", f"{strain!r} is shorter than one time step (strain >= dt)")
 
-    for _, note in sim.advisories(c, nu):
+    for _, note in sim.advisories(c, nu, resolve("sd", fidelity, settings).get("dt", sim.SETTINGS["dt"][1])):
         click.echo(f"warning: {note}", err=True)
     data = {"kind": "sd", "name": "simulate", "fidelity": fidelity,
             "axes": {"c": [c], "zeta": [zeta], "nu": [nu], "n": [n], "strain": [strain], "seed": [seed]},

@@ -76,11 +76,21 @@ class ModelWarning(UserWarning):
     """The run is allowed but outside the range where the model has been shown to be meaningful."""
 
 
-def advisories(c: float, nu: float) -> list[tuple[str, str]]:
-    """``(parameter, message)`` for every way (c, nu) lies outside the validated range (not an
-    error: the run goes ahead; ``monostress sweep``/``simulate`` print these, :func:`simulate`
-    warns with :class:`ModelWarning`)."""
+#: At and above this area fraction, with friction, a time step this large biases eta (the fast
+#: preset at c = 0.6, nu = 10: +20 %, 4 standard errors; at c = 0.5: +3 %; docs/tradeoffs.md).
+DENSE_FRICTION_C = 0.5
+DENSE_FRICTION_DT = 0.01
+
+
+def advisories(c: float, nu: float, dt: float | None = None) -> list[tuple[str, str]]:
+    """``(name, message)`` for every way (c, nu) -- and the time step ``dt`` if given -- lies
+    outside the validated range (not an error: the run goes ahead; ``monostress sweep`` and
+    ``simulate`` print these, :func:`simulate` warns with :class:`ModelWarning`)."""
     out = []
+    if dt is not None and dt > DENSE_FRICTION_DT and nu > 0.0 and c >= DENSE_FRICTION_C:
+        out.append(("dt", f"dt = {dt:g} with friction (nu = {nu:g}) at c = {c:g} >= {DENSE_FRICTION_C:g}: the "
+                          f"trade-off study finds eta biased high there (+20 % at c = 0.6, nu = 10 with the "
+                          f"fast preset); the paper preset's dt = {DENSE_FRICTION_DT:g} is the validated step"))
     if math.isinf(nu) and c > ROLLING_JAM_C:
         out.append(("nu", f"nu = inf at c = {c:g} > {ROLLING_JAM_C:g}: rolling spheres jam there (the paper "
                           f"could not simulate it and used nu = 10 above c = 0.4); expect step halvings, "
@@ -260,7 +270,7 @@ def simulate(c: float, zeta: float, nu: float, n: int = 25, strain: float = 200.
     (before anything runs) and :class:`SimulationError` if the run breaks down."""
     check_params(c, zeta, nu, n, strain, seed)
     s = check_settings(settings)
-    for _, message in advisories(c, nu):
+    for _, message in advisories(c, nu, s["dt"]):
         warnings.warn(message, ModelWarning, stacklevel=2)
     steps = int(round(strain / s["dt"]))
     if steps < 1:
