@@ -3,7 +3,7 @@
     python benchmarks/bench_presets.py            # SD at c = 0.2, 0.5 + dilute + hydro table (~2 min)
     python benchmarks/bench_presets.py --strain 5 # longer SD windows (slower, less noisy costs)
 
-SD: for each scene (N = 25, zeta = 1e-3, nu = 0, seed 1) every preset runs the same initial
+SD: for each scene (N = 25, zeta = 1e-3, seed 1; c, nu in SCENES) every preset runs the same initial
 configuration for ``--strain`` strain units (no discard, one block); the error is the rms
 difference of the instantaneous eta and N1 from the trade-off reference (dt 0.0025, Ewald 1e-12,
 lubrication cut-off 6; monostress.figures.tradeoff.REFERENCE) over the first strain unit, where
@@ -26,6 +26,7 @@ import argparse
 import math
 import os
 import time
+import warnings
 
 for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ.setdefault(_v, "1")
@@ -37,13 +38,15 @@ from monostress.fidelity import ACCURACY, LEVELS, preset  # noqa: E402
 from monostress.figures.tradeoff import DILUTE_REFERENCE, REFERENCE  # noqa: E402
 from monostress.sd import simulate as sim  # noqa: E402
 
-SCENES = (0.2, 0.5)
+SCENES = ((0.2, 0.0), (0.5, 0.0), (0.6, 10.0))   # (c, nu); the last is the protocol's most expensive point
 DILUTE_POINTS = [(z, nu) for z in (1e-3, 1e-2, 1e-1) for nu in (0.0, math.inf)]
 
 
-def _sd(c, settings, strain):
+def _sd(c, nu, settings, strain):
     t = time.process_time()
-    out = sim.simulate(c, 1e-3, 0.0, n=25, strain=strain, seed=1, discard=0.0, block=strain, **settings)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sim.ModelWarning)
+        out = sim.simulate(c, 1e-3, nu, n=25, strain=strain, seed=1, discard=0.0, block=strain, **settings)
     return out, (time.process_time() - t) / strain
 
 
@@ -57,11 +60,11 @@ def _det(run, ref, q):
 def bench_sd(strain):
     sim.simulate(0.3, 1e-3, 0.0, n=9, strain=0.05, discard=0.0, block=0.05)  # compile
     rows = []
-    for c in SCENES:
-        ref, _ = _sd(c, REFERENCE, min(strain, 1.5))
-        res = {level: _sd(c, preset("sd", level), strain) for level in LEVELS}
+    for c, nu in SCENES:
+        ref, _ = _sd(c, nu, REFERENCE, min(strain, 1.5))
+        res = {level: _sd(c, nu, preset("sd", level), strain) for level in LEVELS}
         for level, (out, cost) in res.items():
-            rows.append({"c": c, "preset": level, "cost": cost, "ratio": cost / res["paper"][1],
+            rows.append({"c": c, "nu": nu, "preset": level, "cost": cost, "ratio": cost / res["paper"][1],
                          "eta": _det(out, ref, "eta"), "n1": _det(out, ref, "n1")})
     return rows
 
@@ -111,10 +114,11 @@ def main() -> None:
     ap.add_argument("--skip-table", action="store_true")
     args = ap.parse_args()
 
-    print("Stokesian Dynamics, N = 25, zeta = 1e-3, nu = 0: deterministic error over the first strain unit")
-    print(f"{'c':>4} {'preset':>9} {'CPU s/strain':>13} {'x paper':>8} {'rms d eta':>10} {'rms d N1':>10}")
+    print("Stokesian Dynamics, N = 25, zeta = 1e-3: deterministic error over the first strain unit")
+    print(f"{'c':>4} {'nu':>4} {'preset':>9} {'CPU s/strain':>13} {'x paper':>8} {'rms d eta':>10} {'rms d N1':>10}")
     for r in bench_sd(args.strain):
-        print(f"{r['c']:4.1f} {r['preset']:>9} {r['cost']:13.3f} {r['ratio']:8.2f} {r['eta']:10.2e} {r['n1']:10.2e}")
+        print(f"{r['c']:4.1f} {r['nu']:4g} {r['preset']:>9} {r['cost']:13.3f} {r['ratio']:8.2f} {r['eta']:10.2e} "
+              f"{r['n1']:10.2e}")
     for level in LEVELS:
         print(f"  {level}: {ACCURACY['sd'][level]}")
     print("\nDilute theory, 6 points (zeta 1e-3, 1e-2, 1e-1 x nu 0, inf), set-up included")
