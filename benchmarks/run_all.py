@@ -32,7 +32,7 @@ def main() -> int:
     for script, args in SUITE:
         print(f"\n==== {script} {' '.join(args)}".rstrip(), flush=True)
         t = time.perf_counter()
-        r = subprocess.run([sys.executable, str(HERE / script), *args])
+        r = subprocess.run([sys.executable, str(HERE / script), *args], check=False)
         failed += r.returncode != 0
         print(f"---- {script}: {'ok' if r.returncode == 0 else f'FAILED ({r.returncode})'} "
               f"in {time.perf_counter() - t:.0f} s", flush=True)

@@ -360,8 +360,9 @@ def _g(x: float, digits: int = 2) -> str:
 
 def markdown_tables(sd: pd.DataFrame, dl: pd.DataFrame | None) -> str:
     """The tables of docs/tradeoffs.md: one row per SD run (per c, nu) and per dilute setting."""
-    out = ["| c | ν | N | knob | CPU s/strain | × paper | det. error η | det. error N1 | bias η ± se | "
-           "bias N1 ± se |", "|---|---|---|---|---|---|---|---|---|---|"]
+    head = ("| c | ν | N | knob | CPU s/strain | × paper | det. error η | det. error N1 | bias η ± se | "
+            "bias N1 ± se |")
+    out = [head, "|---|---|---|---|---|---|---|---|---|---|"]
     for _, r in sd.iterrows():
         out.append(f"| {r['c']:g} | {_fmt(float(r['nu']))} | {r['n']} | {r['label']} | {r['cost_s_per_strain']:.3g} | "
                    f"{_g(r['cost_ratio'])} | {_g(r['det_eta'])} | {_g(r['det_n1'])} | "

@@ -88,16 +88,16 @@ def advisories(c: float, nu: float, dt: float | None = None) -> list[tuple[str, 
     ``simulate`` print these, :func:`simulate` warns with :class:`ModelWarning`)."""
     out = []
     if dt is not None and dt > DENSE_FRICTION_DT and nu > 0.0 and c >= DENSE_FRICTION_C:
-        out.append(("dt", f"dt = {dt:g} with friction (nu = {nu:g}) at c = {c:g} >= {DENSE_FRICTION_C:g}: the "
-                          f"trade-off study finds eta biased high there (+20 % at c = 0.6, nu = 10 with the "
-                          f"fast preset); the paper preset's dt = {DENSE_FRICTION_DT:g} is the validated step"))
+        out.append(("dt", (f"dt = {dt:g} with friction (nu = {nu:g}) at c = {c:g} >= {DENSE_FRICTION_C:g}: the "
+                           f"trade-off study finds eta biased high there (+20 % at c = 0.6, nu = 10 with the "
+                           f"fast preset); the paper preset's dt = {DENSE_FRICTION_DT:g} is the validated step")))
     if math.isinf(nu) and c > ROLLING_JAM_C:
-        out.append(("nu", f"nu = inf at c = {c:g} > {ROLLING_JAM_C:g}: rolling spheres jam there (the paper "
-                          f"could not simulate it and used nu = 10 above c = 0.4); expect step halvings, "
-                          f"PGS non-convergence or an overlap failure"))
+        out.append(("nu", (f"nu = inf at c = {c:g} > {ROLLING_JAM_C:g}: rolling spheres jam there (the paper "
+                           f"could not simulate it and used nu = 10 above c = 0.4); expect step halvings, "
+                           f"PGS non-convergence or an overlap failure")))
     if c > PAPER_C_MAX:
-        out.append(("c", f"c = {c:g} is above the paper's largest c = {PAPER_C_MAX:g}: the pairwise lubrication "
-                         f"and random-start protocol are unvalidated there (refused at c >= pi/4)"))
+        out.append(("c", (f"c = {c:g} is above the paper's largest c = {PAPER_C_MAX:g}: the pairwise lubrication "
+                          f"and random-start protocol are unvalidated there (refused at c >= pi/4)")))
     return out
 
 
