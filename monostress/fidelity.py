@@ -45,15 +45,17 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
 #: kind -> level -> the accuracy the trade-off study backs (docs/tradeoffs.md).
 ACCURACY: dict[str, dict[str, str]] = {
     "sd": {
-        "fast": "mean eta within 1% and N1 within 0.03 of `paper` (bias below the statistical error "
-                "of the paper protocol)",
-        "paper": "time-step and truncation errors below 1e-3 in eta (the statistical error dominates)",
-        "accurate": "reference for the bias of `paper`",
+        "fast": "eta within 1.5 % and N1 within the statistical error of `paper` on the figure 4 "
+                "protocol for nu = 0 (c <= 0.6) and nu = inf (c <= 0.4); biased with friction at "
+                "c >= 0.5 (+20 % at c = 0.6, nu = 10; warned)",
+        "paper": "deterministic error 3e-4 (c = 0.2) to 5e-3 (c = 0.6) in eta, from the lubrication "
+                 "cut-off; below the statistical error of the paper protocol",
+        "accurate": "deterministic error <= 1.2e-4 in eta: the reference for the bias of `paper`",
     },
     "dilute": {
-        "fast": "k and N1/(c^2 mu gammadot) to 1e-5 absolute",
-        "paper": "k and N1/(c^2 mu gammadot) to 1e-8 absolute",
-        "accurate": "k and N1/(c^2 mu gammadot) to 1e-10 absolute",
+        "fast": "k and N1/(c^2 mu gammadot) within 1e-7 (measured 4.9e-9)",
+        "paper": "k and N1/(c^2 mu gammadot) within 1e-9 (measured 1.3e-10)",
+        "accurate": "k and N1/(c^2 mu gammadot) within 1e-10 (measured 1.2e-11)",
     },
 }
 
