@@ -46,8 +46,8 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
 ACCURACY: dict[str, dict[str, str]] = {
     "sd": {
         "fast": "eta within 1.5 % and N1 within the statistical error of `paper` on the figure 4 "
-                "protocol for nu = 0 (c <= 0.6) and nu = inf (c <= 0.4); biased with friction at "
-                "c >= 0.5 (+20 % at c = 0.6, nu = 10; warned)",
+                "protocol for nu = 0 (c <= 0.6), nu = inf (c <= 0.4) and nu = 10 at c = 0.5; biased at "
+                "c = 0.6, nu = 10 (+15 %; warned for friction at c >= 0.5)",
         "paper": "deterministic error 3e-4 (c = 0.2) to 5e-3 (c = 0.6) in eta, from the lubrication "
                  "cut-off; below the statistical error of the paper protocol",
         "accurate": "deterministic error <= 1.2e-4 in eta: the reference for the bias of `paper`",

@@ -76,8 +76,9 @@ class ModelWarning(UserWarning):
     """The run is allowed but outside the range where the model has been shown to be meaningful."""
 
 
-#: At and above this area fraction, with friction, a time step this large biases eta (the fast
-#: preset at c = 0.6, nu = 10: +20 %, 4 standard errors; at c = 0.5: +3 %; docs/tradeoffs.md).
+#: At and above this area fraction, with friction, a time step above this one can bias eta (the
+#: fast preset at c = 0.6, nu = 10: +15 %, 4.3 standard errors; at c = 0.5: +2 %, 1 standard
+#: error; docs/tradeoffs.md).
 DENSE_FRICTION_C = 0.5
 DENSE_FRICTION_DT = 0.01
 
@@ -89,7 +90,7 @@ def advisories(c: float, nu: float, dt: float | None = None) -> list[tuple[str, 
     out = []
     if dt is not None and dt > DENSE_FRICTION_DT and nu > 0.0 and c >= DENSE_FRICTION_C:
         out.append(("dt", (f"dt = {dt:g} with friction (nu = {nu:g}) at c = {c:g} >= {DENSE_FRICTION_C:g}: the "
-                           f"trade-off study finds eta biased high there (+20 % at c = 0.6, nu = 10 with the "
+                           f"trade-off study finds eta biased high there (+15 % at c = 0.6, nu = 10 with the "
                            f"fast preset); the paper preset's dt = {DENSE_FRICTION_DT:g} is the validated step")))
     if math.isinf(nu) and c > ROLLING_JAM_C:
         out.append(("nu", (f"nu = inf at c = {c:g} > {ROLLING_JAM_C:g}: rolling spheres jam there (the paper "
