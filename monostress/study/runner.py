@@ -9,6 +9,7 @@ process pool of ``jobs`` workers unless an ``executor`` object is given (a
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -127,20 +128,21 @@ def run_sweep(config: SweepConfig, store: RunStore, *, jobs: int | None = None, 
                    disable=not progress or not todo, dynamic_ncols=True, mininterval=0.5, smoothing=0.05)
         run = WithEnvironment(kind.run, run_environment(store))
         outcomes = executor.run_specs(run, todo, kind.tables)
-        restore = _sigterm_as_interrupt()
+        signals = _Interrupts()
         try:
             for out in outcomes:
                 spec = specs[out.run_id]
-                store.write_run(RunRecord(
-                    kind=spec.kind, run_id=spec.run_id, status=out.status, params=spec.params,
-                    settings=spec.settings, results=out.results, error=out.error, tables=out.tables,
-                    prov={**prov, "wall_time_s": out.wall_time_s, "host": out.host,
-                          "timestamp_utc": out.timestamp_utc}), kind)
-                if out.status == "ok":
-                    result.ok.append(spec)
-                else:
-                    result.failed.append((spec, out.error or ""))
-                    bar.set_postfix(failed=len(result.failed), refresh=False)
+                with signals.deferred():   # a run is stored and counted together, or not at all
+                    store.write_run(RunRecord(
+                        kind=spec.kind, run_id=spec.run_id, status=out.status, params=spec.params,
+                        settings=spec.settings, results=out.results, error=out.error, tables=out.tables,
+                        prov={**prov, "wall_time_s": out.wall_time_s, "host": out.host,
+                              "timestamp_utc": out.timestamp_utc}), kind)
+                    if out.status == "ok":
+                        result.ok.append(spec)
+                    else:
+                        result.failed.append((spec, out.error or ""))
+                        bar.set_postfix(failed=len(result.failed), refresh=False)
                 bar.update(1)
         except KeyboardInterrupt:
             result.interrupted = True
@@ -149,22 +151,44 @@ def run_sweep(config: SweepConfig, store: RunStore, *, jobs: int | None = None, 
         finally:
             outcomes.close()
             bar.close()
-            restore()
+            signals.restore()
     result.wall_time_s = time.perf_counter() - t0
     return result
 
 
-def _sigterm_as_interrupt() -> Callable[[], None]:
+class _Interrupts:
     """Treat SIGTERM (a batch scheduler's time limit, ``kill``) like Ctrl-C while runs execute:
-    the workers are stopped, finished runs are kept. Returns the function restoring the handler."""
-    if threading.current_thread() is not threading.main_thread():
-        return lambda: None
+    the workers are stopped, finished runs are kept. Inside :meth:`deferred` both signals wait
+    until the block ends, so that a run written to the store is also counted in the summary
+    ("ran N"). ``restore()`` puts the previous handlers back."""
 
-    def handler(signum, frame):
-        raise KeyboardInterrupt
+    def __init__(self) -> None:
+        self._defer = False
+        self._pending = False
+        self._previous: dict[int, Any] = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                self._previous[sig] = signal.signal(sig, self._handler)
 
-    previous = signal.signal(signal.SIGTERM, handler)
-    return lambda: signal.signal(signal.SIGTERM, previous)
+    def _handler(self, signum, frame) -> None:
+        if self._defer:
+            self._pending = True
+        else:
+            raise KeyboardInterrupt
+
+    @contextlib.contextmanager
+    def deferred(self):
+        self._defer = True
+        try:
+            yield
+        finally:
+            self._defer = False
+        if self._pending:
+            raise KeyboardInterrupt
+
+    def restore(self) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
 
 
 def _snapshot(config: SweepConfig, plan: Plan, store: RunStore, jobs: int, force: bool, started,
