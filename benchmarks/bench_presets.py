@@ -35,7 +35,7 @@ import numpy as np  # noqa: E402
 
 from monostress import dilute  # noqa: E402
 from monostress.fidelity import ACCURACY, LEVELS, preset  # noqa: E402
-from monostress.figures.tradeoff import DILUTE_REFERENCE, REFERENCE  # noqa: E402
+from monostress.figures.tradeoff import DILUTE_REFERENCE, REFERENCE, det_error  # noqa: E402
 from monostress.sd import simulate as sim  # noqa: E402
 
 SCENES = ((0.2, 0.0), (0.5, 0.0), (0.6, 10.0))   # (c, nu); the last is the protocol's most expensive point
@@ -50,13 +50,6 @@ def _sd(c, nu, settings, strain):
     return out, (time.process_time() - t) / strain
 
 
-def _det(run, ref, q):
-    s = run.series[run.series["strain"] <= 1.0 + 1e-9]
-    f = ref.series.sort_values("strain")
-    interp = np.interp(s["strain"], f["strain"], f[q])
-    return float(np.sqrt(np.mean((s[q].to_numpy() - interp) ** 2)))
-
-
 def bench_sd(strain):
     sim.simulate(0.3, 1e-3, 0.0, n=9, strain=0.05, discard=0.0, block=0.05)  # compile
     rows = []
@@ -65,7 +58,8 @@ def bench_sd(strain):
         res = {level: _sd(c, nu, preset("sd", level), strain) for level in LEVELS}
         for level, (out, cost) in res.items():
             rows.append({"c": c, "nu": nu, "preset": level, "cost": cost, "ratio": cost / res["paper"][1],
-                         "eta": _det(out, ref, "eta"), "n1": _det(out, ref, "n1")})
+                         "eta": det_error(out.series, ref.series, "eta"),
+                         "n1": det_error(out.series, ref.series, "n1")})
     return rows
 
 

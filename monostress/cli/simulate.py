@@ -80,10 +80,11 @@ def simulate(c, zeta, nu_text, n, strain, seed, fidelity, store_dir, force, fmt,
         key = str(exc).split(" ", 1)[0]
         opt = next((o for o, s in SETTING_OPTIONS.items() if s == key), "--" + key)
         raise bad(opt, str(exc)) from None
-    if resolve("sd", fidelity, settings).get("dt", sim.SETTINGS["dt"][1]) > strain:
+    dt = resolve("sd", fidelity, settings).get("dt", sim.SETTINGS["dt"][1])
+    if dt > strain:
         raise bad("--strain", f"{strain!r} is shorter than one time step (strain >= dt)")
 
-    for _, note in sim.advisories(c, nu, resolve("sd", fidelity, settings).get("dt", sim.SETTINGS["dt"][1])):
+    for _, note in sim.advisories(c, nu, dt):
         click.echo(f"warning: {note}", err=True)
     data = {"kind": "sd", "name": "simulate", "fidelity": fidelity,
             "axes": {"c": [c], "zeta": [zeta], "nu": [nu], "n": [n], "strain": [strain], "seed": [seed]},

@@ -141,7 +141,9 @@ def label_run(changes: Mapping, kind: str = "sd", n: int = 0, strain: float = 0.
 # --------------------------------------------------------------------------------------------
 # SD
 
-def _det_error(run_series: pd.DataFrame, ref_series: pd.DataFrame, q: str) -> float:
+def det_error(run_series: pd.DataFrame, ref_series: pd.DataFrame, q: str) -> float:
+    """rms difference of ``q`` over the first DET_WINDOW strain units, the reference series
+    interpolated to the run's saved strains (also used by benchmarks/bench_presets.py)."""
     r = run_series[run_series["strain"] <= DET_WINDOW + 1e-9]
     f = ref_series[ref_series["strain"] <= DET_WINDOW + 0.1]
     if len(r) < 2 or len(f) < 2:
@@ -211,7 +213,7 @@ def sd_tradeoff(store: RunStore, *, where: Sequence[str] = (), sweep: str | None
                 continue
             rid, fid = r["prov.run_id"], ref["row"]["prov.run_id"]
             if paired:
-                out[f"det_{q}"] = _det_error(series_of[rid], series_of[fid], q)
+                out[f"det_{q}"] = det_error(series_of[rid], series_of[fid], q)
                 out[f"bias_{q}"], out[f"bias_{q}_se"] = _paired_bias(blocks_of[rid], blocks_of[fid], q)
             else:
                 out[f"det_{q}"] = math.nan
