@@ -111,15 +111,16 @@ def jacobian(ct: Contacts, nsph: int, tangential: bool) -> np.ndarray:
     rows = 2 * p if tangential else p
     jm = np.zeros((rows, 3 * nsph))
     a = np.arange(p)
+    # every entry is written once (i != j, one row per pair); "+ 0.0" keeps the zeros positive
     for c in range(2):
-        np.add.at(jm, (a, 2 * ct.i + c), -ct.n[:, c])
-        np.add.at(jm, (a, 2 * ct.j + c), ct.n[:, c])
+        jm[a, 2 * ct.i + c] = -ct.n[:, c] + 0.0
+        jm[a, 2 * ct.j + c] = ct.n[:, c] + 0.0
     if tangential:
         for c in range(2):
-            np.add.at(jm, (p + a, 2 * ct.i + c), -ct.tau[:, c])
-            np.add.at(jm, (p + a, 2 * ct.j + c), ct.tau[:, c])
-        np.add.at(jm, (p + a, 2 * nsph + ct.i), -1.0)
-        np.add.at(jm, (p + a, 2 * nsph + ct.j), -1.0)
+            jm[p + a, 2 * ct.i + c] = -ct.tau[:, c] + 0.0
+            jm[p + a, 2 * ct.j + c] = ct.tau[:, c] + 0.0
+        jm[p + a, 2 * nsph + ct.i] = -1.0
+        jm[p + a, 2 * nsph + ct.j] = -1.0
     return jm
 
 

@@ -287,7 +287,7 @@ def simulate(c: float, zeta: float, nu: float, n: int = 25, strain: float = 200.
 _COLS = ("eta", "n1", "n2", "contacts", "min_gap")
 #: Part of a checkpoint's signature: a checkpoint written by another format is ignored (the run
 #: starts afresh) instead of being misread.
-CHECKPOINT_FORMAT = 2
+CHECKPOINT_FORMAT = 3
 
 
 def _save_checkpoint(path, signature, k, state, model, cols, saved, counters, wall):
@@ -298,7 +298,7 @@ def _save_checkpoint(path, signature, k, state, model, cols, saved, counters, wa
         np.savez(f, signature=np.array(signature), k=np.array(k), pos=state.pos, gamma=np.array(state.gamma),
                  time=np.array(state.time), model_step=np.array(model._step),
                  saved=np.array(saved, dtype=float).reshape(-1, len(SERIES_COLUMNS)),
-                 counters=np.array(counters, dtype=float), wall=np.array(wall),
+                 counters=np.array(counters, dtype=float), wall=np.array(wall, dtype=float),
                  **{f"col_{c}": cols[c][:k] for c in _COLS})
         f.flush()
         os.fsync(f.fileno())
@@ -379,7 +379,7 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, progres
     sweeps_bad = corrections = substeps = 0
     depth = 0.0
     saved = []
-    k0, wall0 = 0, 0.0
+    k0, wall0, cpu0 = 0, 0.0, 0.0
     if checkpoint is not None:
         ck = _load_checkpoint(checkpoint, signature)
         if ck is not None:
@@ -391,13 +391,13 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, progres
             saved = [tuple(r) for r in ck["saved"]]
             sweeps_bad, corrections, depth = int(ck["counters"][0]), int(ck["counters"][1]), float(ck["counters"][2])
             substeps = int(ck["counters"][3])
-            wall0 = float(ck["wall"])
+            wall0, cpu0 = (float(x) for x in ck["wall"])
     # checkpoint at step boundaries where a reused far field is rebuilt anyway (bit-identical resume)
     every = max(1, int(round(checkpoint_every / dt)))
     if model.far_every > 1:
         every = max(model.far_every, every - every % model.far_every)
     model(state.pos, state.gamma)   # compile / load the numba kernels outside the timed loop
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for k in range(k0, steps):
         first.clear()
         model.new_step()
@@ -425,8 +425,9 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, progres
             progress(k + 1, steps)
         if checkpoint is not None and (k + 1) % every == 0 and k + 1 < steps:
             _save_checkpoint(checkpoint, signature, k + 1, state, model, cols, saved,
-                             (sweeps_bad, corrections, depth, substeps), wall0 + time.perf_counter() - t0)
-    wall = wall0 + time.perf_counter() - t0
+                             (sweeps_bad, corrections, depth, substeps),
+                             (wall0 + time.perf_counter() - t0, cpu0 + time.process_time() - c0))
+    wall, cpu = wall0 + time.perf_counter() - t0, cpu0 + time.process_time() - c0
     strain_at = np.arange(steps) * dt
     series = pd.DataFrame(saved, columns=list(SERIES_COLUMNS))
     series["contacts"] = series["contacts"].astype(np.int64)
@@ -449,7 +450,7 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, progres
     keep = strain_at >= s["discard"] - 1e-9
     tau = {name: autocorrelation_time(cols[name][keep]) * dt for name in ("eta", "n1")}
     summary.update(
-        nblocks=len(blocks), steps=steps, wall_s=wall, ms_per_step=1e3 * wall / max(steps - k0, 1),
+        nblocks=len(blocks), steps=steps, wall_s=wall, cpu_s=cpu, ms_per_step=1e3 * wall / max(steps - k0, 1),
         min_gap=float(np.min(cols["min_gap"])), overlap_corrections=corrections,
         max_overlap_depth=depth, contact_nonconverged=sweeps_bad, substeps=substeps, box=box,
         eta_tau=tau["eta"], n1_tau=tau["n1"],

@@ -38,13 +38,13 @@ Sigma_12/gammadot, N1 = Sigma_11 - Sigma_22, N2 = Sigma_22 - Sigma_33.
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve, lu_factor, lu_solve, solve_triangular
-from scipy.linalg import LinAlgError
+from scipy.linalg import lapack, solve_triangular
 
 from ..errors import InputError
 from .farfield import STRESSLET_BASIS, EwaldSetup, grand_mobility
@@ -138,6 +138,26 @@ class FarField:
         else:
             z = m_vf - m_vs @ ces.solve(m_vs.T)
         self.z, self.m_vs, self.ces = z, m_vs, ces
+        self._strain_terms = {}
+
+    def strain_terms(self, y):
+        """(M_ES^-1 y, M_vS M_ES^-1 y) for the strain column y, cached: a far field reused over
+        several evaluations (``far_field_every``) solves them once."""
+        key = y.tobytes()
+        out = self._strain_terms.get(key)
+        if out is None:
+            w = self.ces.solve(y)
+            out = self._strain_terms[key] = (w, self.m_vs @ w)
+        return out
+
+
+@functools.lru_cache(maxsize=64)
+def _layout(n: int, shear_rate: float):
+    """The "blocks" layout (n, 6) and the strain column y = -E_inf (3n) of n spheres, read-only."""
+    idx = _layout_blocks(n)
+    y = -np.tile([0.0, shear_rate / math.sqrt(2.0), 0.0], n)
+    idx.flags.writeable = y.flags.writeable = False
+    return idx, y
 
 
 class System:
@@ -162,10 +182,10 @@ class System:
         n = pos.shape[0]
         self.n, self.far_field, self.method = n, far_field, method
         self.shear_rate = gd = float(shear_rate)
-        idx = _layout_blocks(n)  # farfield "blocks": velocity part [:3n], strain part [3n:]
+        idx, y = _layout(n, gd)  # farfield "blocks": velocity part [:3n], strain part [3n:]; y = -E_inf
+        self.y = y
         k = self.k = 3 * n
         rlub, self.pairs = lubrication_matrix(pos, box, gamma, lub_cutoff, idx)
-        self.y = y = -np.tile([0.0, gd / math.sqrt(2.0), 0.0], n)   # the strain column: -E_inf
         self.L_FU, self.L_FE = rlub[:k, :k], rlub[:k, k:]
         self.L_SU, self.L_SE = rlub[k:, :k], rlub[k:, k:]
         if far_field == "none":
@@ -188,16 +208,15 @@ class System:
                 self.far = far
                 z = far.z
                 a = z @ self.L_FU
-                a[np.diag_indices(k)] += 1.0
+                a.flat[::k + 1] += 1.0
                 self._z, self._m_vs, self._ces = z, far.m_vs, far.ces
-                self._lu = lu_factor(a, check_finite=False)
-                self._shear_rhs = -z @ (self.L_FE @ y) + far.m_vs @ far.ces.solve(y)
+                self._lu = _LU(a)
+                self._shear_rhs = -z @ (self.L_FE @ y) + far.strain_terms(y)[1]
         self.v_shear = self._solve_v(None)
 
     def _solve_v(self, f):
         if self.far_field == "ewald" and self.method == "schur":
-            rhs = self._shear_rhs if f is None else self._z @ f
-            return lu_solve(self._lu, rhs, check_finite=False)
+            return self._lu.solve(self._shear_rhs if f is None else self._z @ f)
         return self._fu.solve(self._shear_force if f is None else f)
 
     def response(self, f) -> np.ndarray:
@@ -318,20 +337,48 @@ def solve(positions, box: float, gamma: float = 0.0, *, extra_forces=None, extra
     return result(system, pos, box, f, dipole)
 
 
+# The factorisations call LAPACK directly (the routines scipy.linalg.lu_factor / lu_solve /
+# cho_factor / cho_solve wrap, with the same arguments, hence the same numbers): the wrappers'
+# checks cost as much as the solves at the sizes of a run (3N = 75), several times per evaluation.
+class _LU:
+    """LU factor (LAPACK getrf) of a square matrix; ``solve`` for one or several right-hand sides."""
+
+    def __init__(self, a):
+        lu, piv, info = lapack.dgetrf(a)
+        if info < 0:
+            raise ValueError(f"illegal value in argument {-info} of getrf")
+        if info > 0:
+            warnings.warn(f"diagonal number {info} of the LU factor is exactly zero: singular matrix",
+                          RuntimeWarning, stacklevel=3)
+        self.lu, self.piv = lu, piv
+
+    def solve(self, b):
+        x, info = lapack.dgetrs(self.lu, self.piv, b)
+        if info:
+            raise ValueError(f"illegal value in argument {-info} of getrs")
+        return x
+
+
 class _Factor:
-    """Cholesky factor of a symmetric matrix, LU if it is not positive definite."""
+    """Cholesky factor (LAPACK potrf, lower) of a symmetric matrix, LU if it is not positive
+    definite."""
 
     def __init__(self, a):
         a = 0.5 * (a + a.T)
-        try:
-            self.f, self.chol = cho_factor(a, lower=True, check_finite=False), True
-        except LinAlgError:
-            self.f, self.chol = lu_factor(a, check_finite=False), False
+        c, info = lapack.dpotrf(a, lower=1, clean=0)
+        self.chol = info == 0
+        if self.chol:
+            self.f = (c, True)
+        else:
+            self._lu = _LU(a)
 
     def solve(self, b):
         if self.chol:
-            return cho_solve(self.f, b, check_finite=False)
-        return lu_solve(self.f, b, check_finite=False)
+            x, info = lapack.dpotrs(self.f[0], b, lower=1)
+            if info:
+                raise ValueError(f"illegal value in argument {-info} of potrs")
+            return x
+        return self._lu.solve(b)
 
 
 class _SPD(_Factor):
