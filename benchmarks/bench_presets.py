@@ -43,11 +43,10 @@ DILUTE_POINTS = [(z, nu) for z in (1e-3, 1e-2, 1e-1) for nu in (0.0, math.inf)]
 
 
 def _sd(c, nu, settings, strain):
-    t = time.process_time()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", sim.ModelWarning)
         out = sim.simulate(c, 1e-3, nu, n=25, strain=strain, seed=1, discard=0.0, block=strain, **settings)
-    return out, (time.process_time() - t) / strain
+    return out, out.summary["cpu_s"] / strain   # CPU time of the stepping loop (no set-up)
 
 
 def bench_sd(strain):

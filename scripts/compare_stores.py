@@ -6,8 +6,9 @@
 For every point (c, zeta, nu, n) present in both stores: the pooled block means of eta and N1
 (all seeds x blocks, as figures 4 and 5), their difference B - A, and the difference in units of
 its standard error sqrt(sem_A^2 + sem_B^2) (the seeds of A and B are independent samples, so
-this is a two-sample z score); then the total stepping cost (sum of result.wall_s) of the common
-points in each store and its ratio. ``--csv PATH`` also writes the table.
+this is a two-sample z score); then the total stepping cost of the common points in each store
+and its ratio: the CPU time (sum of result.cpu_s) when every run of both stores has it, the wall
+time (result.wall_s) otherwise (runs stored before cpu_s existed; meaningless under contention). ``--csv PATH`` also writes the table.
 """
 
 from __future__ import annotations
@@ -24,20 +25,23 @@ from monostress.study import RunStore
 POINT = ["c", "zeta", "nu", "n"]
 
 
-def compare(a: str, b: str, where=()) -> tuple[pd.DataFrame, float, float]:
+def compare(a: str, b: str, where=()) -> tuple[pd.DataFrame, float, float, str]:
     pa = pooled_points(a, ("eta", "n1"), where=where)
     pb = pooled_points(b, ("eta", "n1"), where=where)
     m = pa.merge(pb, on=["quantity", *POINT], suffixes=("_a", "_b"))
     m["diff"] = m["value_b"] - m["value_a"]
     m["se"] = (m["sem_a"] ** 2 + m["sem_b"] ** 2) ** 0.5
     m["z"] = m["diff"] / m["se"]
-    cost = []
+    picked = []
     for store, col in ((a, "run_ids_a"), (b, "run_ids_b")):
         runs = RunStore(store).read_runs("sd", status="ok").set_index("prov.run_id")
-        ids = {i for s in m[col] for i in s.split(";")}
-        cost.append(float(runs.loc[sorted(ids), "result.wall_s"].sum()))
+        picked.append(runs.loc[sorted({i for s in m[col] for i in s.split(";")})])
+    cpu = all("result.cpu_s" in p and p["result.cpu_s"].notna().all() for p in picked)
+    cost = [float(p["result.cpu_s" if cpu else "result.wall_s"].sum()) for p in picked]
     cols = ["quantity", *POINT, "value_a", "sem_a", "value_b", "sem_b", "diff", "se", "z"]
-    return m[cols].sort_values(["quantity", "nu", "zeta", "c"]).reset_index(drop=True), cost[0], cost[1]
+    table = m[cols].sort_values(["quantity", "nu", "zeta", "c"]).reset_index(drop=True)
+    return table, cost[0], cost[1], "CPU" if cpu else "wall"
+
 
 
 def main() -> None:
@@ -47,7 +51,7 @@ def main() -> None:
     ap.add_argument("--where", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--csv", help="also write the table here")
     args = ap.parse_args()
-    table, cost_a, cost_b = compare(args.a, args.b, args.where)
+    table, cost_a, cost_b, clock = compare(args.a, args.b, args.where)
     if table.empty:
         sys.exit("no common points")
     with pd.option_context("display.width", 200, "display.max_rows", 500):
@@ -57,7 +61,8 @@ def main() -> None:
         rel = (t["diff"].abs() / t["value_a"].abs()).max()
         print(f"{q}: {len(t)} points, max |B - A| = {t['diff'].abs().max():.4g} (relative {rel:.2%}), "
               f"max |z| = {t['z'].abs().max():.2f}, rms z = {math.sqrt((t['z'] ** 2).mean()):.2f}")
-    print(f"stepping cost of the common points: A {cost_a:.0f} s, B {cost_b:.0f} s, A/B = {cost_a / cost_b:.2f}")
+    print(f"stepping cost of the common points ({clock} time): A {cost_a:.0f} s, B {cost_b:.0f} s, "
+          f"A/B = {cost_a / cost_b:.2f}")
     if args.csv:
         table.to_csv(args.csv, index=False, float_format="%.6g")
 

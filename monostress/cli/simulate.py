@@ -14,7 +14,7 @@ from .sweep import STORE_HELP
 
 FORMATS = ("table", "json")
 #: What ``--format json`` prints at least (issue contract), in this order.
-JSON_KEYS = ("eta", "eta_err", "n1", "n1_err", "n2", "n2_err", "steps", "wall_s", "contacts_mean",
+JSON_KEYS = ("eta", "eta_err", "n1", "n1_err", "n2", "n2_err", "steps", "wall_s", "cpu_s", "contacts_mean",
              "min_gap", "overlap_corrections")
 #: option name -> setting name (monostress.sd.simulate.SETTINGS)
 SETTING_OPTIONS = {"--dt": "dt", "--contact": "contact", "--far-field": "far_field",
@@ -43,7 +43,7 @@ def _nu(text: str) -> float:
 @click.option("--fidelity", type=click.Choice(LEVELS), default=DEFAULT, show_default=True,
               help="Preset of the numerical settings (docs/tradeoffs.md); the options below override it.")
 @click.option("--dt", type=float, default=None, help="RK4 time step [default 0.01].")
-@click.option("--contact", type=click.Choice(("paper", "iterated", "exact", "staged")), default=None,
+@click.option("--contact", type=click.Choice(("paper", "iterated", "exact", "frozen")), default=None,
               help="Contact-force method [default exact].")
 @click.option("--far-field", "far_field", type=click.Choice(("ewald", "none")), default=None,
               help="Far field: periodic Ewald SD mobility, or none (lubrication only) [default ewald].")
@@ -124,4 +124,5 @@ def simulate(c, zeta, nu_text, n, strain, seed, fidelity, store_dir, force, fmt,
     click.echo(f"  contacts {out['contacts_mean']:.3f}, <m> {out.get('cluster_mean', math.nan):.3f}, min gap "
                f"{out['min_gap']:.3g}, overlap corrections {out['overlap_corrections']} (deepest "
                f"{out.get('max_overlap_depth', math.nan):.2g} of zeta)")
-    click.echo(f"  {out['steps']} RK4 steps in {out['wall_s']:.2f} s ({out.get('ms_per_step', math.nan):.2f} ms/step)")
+    click.echo(f"  {out['steps']} RK4 steps in {out['wall_s']:.2f} s ({out.get('ms_per_step', math.nan):.2f} ms/step, "
+               f"{out.get('cpu_s', math.nan):.2f} CPU s)")

@@ -20,8 +20,9 @@ SD errors, each against the reference run of the same (c, zeta, nu, seed, strain
 Runs of another cell size (and the short runs) are compared instead with the largest cell among
 the longest such runs at the same (c, zeta, nu, seed) (N = 100 in configs/tradeoff.toml),
 unpaired (se combined in quadrature; no deterministic error).
-Cost: ``result.wall_s / strain``, the CPU seconds of stepping per strain unit (one process per
-run, single-threaded kernels), and ``cost_ratio`` against the ``paper`` run of the same scene.
+Cost: ``result.cpu_s / strain``, the CPU seconds of stepping per strain unit (runs stored before
+``cpu_s`` existed: ``result.wall_s``, the wall time of the stepping, one process per run with
+single-threaded kernels), and ``cost_ratio`` against the ``paper`` run of the same scene.
 
 Dilute errors: the largest |k - k_ref| and |n1 - n1_ref| over the six (zeta, nu) points of a
 setting row against the reference row (deterministic); cost: the mean ``prov.wall_time_s`` per
@@ -196,11 +197,11 @@ def sd_tradeoff(store: RunStore, *, where: Sequence[str] = (), sweep: str | None
         ref = reference_of(x)
         paired = x["group"] not in ("N", "strain")
         paper = next((y for y in info if y["scene"] == x["scene"] and y["group"] == "paper"), None)
-        cost = float(r["result.wall_s"]) / x["strain"]
+        cost = _stepping_cost(r) / x["strain"]
         out = {"c": x["scene"][0], "zeta": x["scene"][1], "nu": x["scene"][2], "seed": int(x["scene"][3]),
                "n": x["n"], "strain": x["strain"], "group": x["group"], "label": x["label"],
                "cost_s_per_strain": cost,
-               "cost_ratio": cost / (float(paper["row"]["result.wall_s"]) / paper["strain"]) if paper else math.nan,
+               "cost_ratio": cost / (_stepping_cost(paper["row"]) / paper["strain"]) if paper else math.nan,
                "eta": float(r["result.eta"]), "eta_err": float(r["result.eta_err"]),
                "n1": float(r["result.n1"]), "n1_err": float(r["result.n1_err"]),
                "paired": paired, "run_id": r["prov.run_id"],
@@ -224,6 +225,13 @@ def sd_tradeoff(store: RunStore, *, where: Sequence[str] = (), sweep: str | None
     return df.sort_values(["c", "nu", "group", "n", "cost_s_per_strain"], kind="stable").reset_index(drop=True)
 
 
+def _stepping_cost(row) -> float:
+    """CPU seconds of a run's stepping: ``result.cpu_s``, or ``result.wall_s`` for runs stored
+    before it was recorded."""
+    cpu = float(row.get("result.cpu_s", math.nan))
+    return cpu if math.isfinite(cpu) else float(row["result.wall_s"])
+
+
 def run_length_table(store: RunStore, min_strain: float = 100.0, discard: float = 20.0) -> pd.DataFrame:
     """Standard error against run length L (four blocks of L/4) from the long sd runs."""
     runs = filter_runs(store, "sd", hint=HINT)
@@ -236,7 +244,7 @@ def run_length_table(store: RunStore, min_strain: float = 100.0, discard: float 
     for _, r in long.iterrows():
         s = series[series["prov.run_id"] == r["prov.run_id"]].sort_values("strain")
         s = s[s["strain"] >= discard]
-        per_strain = float(r["result.wall_s"]) / float(r["param.strain"])
+        per_strain = _stepping_cost(r) / float(r["param.strain"])
         span = float(r["param.strain"]) - discard
         for L in RUN_LENGTHS:
             b = L / 4.0

@@ -35,14 +35,19 @@ Methods (``CONTACT_METHODS``):
   and |t| <= nu lambda with sigma = 0 while |t| < nu lambda and t = nu lambda sign(sigma) when
   sliding. Solved by block projected Gauss-Seidel over the contacts (2 x 2 exact local
   problems) to a relative tolerance.
-* ``staged``: ``exact`` with the speculative gap taken at the start of the time step for every
-  RK4 stage, and the step's own length h: lambda >= 0 _|_ w + (gap_0 - zeta)/h >= 0, where
-  gap_0 is the pair's gap in the configuration the step starts from (a pair first met at a later
-  stage uses its own gap). Every stage velocity then satisfies the same bound on the approach
-  of each pair, so the stage positions x0 + (h/2) k1, x0 + (h/2) k2, x0 + h k3 and the RK4
-  combination (a convex combination of k1 ... k4) all keep gap >= zeta to first order in h:
-  no stage overlaps, so steps are seldom split (docs/sd.md section 4). At the first stage it is
-  ``exact``; the two agree as h -> 0.
+* ``frozen``: ``exact`` with the contact geometry of the start of the (sub)step for every RK4
+  stage: for a pair that is a candidate there, its gap gap_0, normal n_0 and tangent tau_0 (a
+  pair first met at a later stage uses its own), and the step's own length h:
+  lambda >= 0 _|_ w_0 + (gap_0 - zeta)/h >= 0 with w_0 = (U_j - U_i) . n_0. Every stage
+  velocity k then moves the pair, from the step's start, by a relative displacement delta with
+  n_0 . delta >= -(gap_0 - zeta) a for a stage fraction a <= 1, and since a centre distance is
+  at least its projection on n_0, |r_0 + delta| >= 2 + zeta exactly: the stage positions
+  x0 + (h/2) k1, x0 + (h/2) k2, x0 + h k3 and the RK4 combination (a convex combination of
+  k1 ... k4) all keep gap >= zeta (to the tolerance of the solve), so steps are not split for
+  the candidate pairs (docs/sd.md section 4). At the first stage it is ``exact``; the two agree
+  as h -> 0. (An earlier variant froze the gap but took the normal of each stage; the normal
+  turns by O(h) within a step, which let touching pairs overlap by O(h^2) at the stages:
+  docs/tradeoffs.md section 6.)
 """
 
 from __future__ import annotations
@@ -55,9 +60,9 @@ import numpy as np
 
 from .nearfield import find_pairs
 
-CONTACT_METHODS = ("paper", "iterated", "exact", "staged")
+CONTACT_METHODS = ("paper", "iterated", "exact", "frozen")
 #: Methods solving the complementarity problem (speculative gap constraint, PGS).
-COMPLEMENTARITY = ("exact", "staged")
+COMPLEMENTARITY = ("exact", "frozen")
 #: Relative tolerance of "touching" for the paper's methods: gap <= zeta (1 + TOUCH).
 TOUCH = 1e-6
 
@@ -102,6 +107,32 @@ def candidates(pos, box: float, gamma: float, reach: float) -> Contacts:
     n = r / s[:, None] if len(s) else np.zeros((0, 2))
     tau = np.column_stack([-n[:, 1], n[:, 0]]) if len(s) else np.zeros((0, 2))
     return Contacts(i, j, r, n, tau, s - 2.0)
+
+
+def freeze(ct: Contacts, base: Contacts) -> Contacts:
+    """``ct`` (candidates at an RK4 stage) with the gap, normal and tangent of ``base`` (the
+    candidates at the start of the step) for every pair found in both: the same (i, j) and the
+    image whose separation is nearest (two images of one pair differ by a lattice vector, at
+    least L apart; a match must be closer than 1). The separations r stay the stage's own."""
+    if len(ct) == 0 or len(base) == 0:
+        return ct
+    where: dict[tuple[int, int], list[int]] = {}
+    for k, key in enumerate(zip(base.i.tolist(), base.j.tolist())):
+        where.setdefault(key, []).append(k)
+    src = np.full(len(ct), -1)
+    for k, key in enumerate(zip(ct.i.tolist(), ct.j.tolist())):
+        cand = where.get(key)
+        if cand:
+            d = [float(np.sum((base.r[m] - ct.r[k]) ** 2)) for m in cand]
+            best = int(np.argmin(d))
+            if d[best] < 1.0:
+                src[k] = cand[best]
+    hit = src >= 0
+    if not np.any(hit):
+        return ct
+    n, tau, gap = ct.n.copy(), ct.tau.copy(), ct.gap.copy()
+    n[hit], tau[hit], gap[hit] = base.n[src[hit]], base.tau[src[hit]], base.gap[src[hit]]
+    return Contacts(ct.i, ct.j, ct.r, n, tau, gap)
 
 
 def jacobian(ct: Contacts, nsph: int, tangential: bool) -> np.ndarray:
@@ -255,11 +286,10 @@ class ContactSolution:
 
 
 def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *, dt: float = 0.01,
-                   iterations: int = 3, tol: float = 1e-10, max_sweeps: int = 1000,
-                   speculative_gap: np.ndarray | None = None) -> ContactSolution:
+                   iterations: int = 3, tol: float = 1e-10, max_sweeps: int = 1000) -> ContactSolution:
     """Contact forces for the candidate contacts ``ct`` given the factorised SD ``system``
-    (:class:`.solve.System`) at the same configuration. ``speculative_gap`` (``staged``: the
-    pairs' gaps at the start of the step) replaces ``ct.gap`` in the speculative constraint."""
+    (:class:`.solve.System`) at the same configuration (``frozen``: ``ct`` as :func:`freeze`
+    makes it, ``dt`` the length of the (sub)step)."""
     nsph = system.n
     gd = system.shear_rate
     tangential = nu > 0.0
@@ -276,7 +306,7 @@ def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *,
         d = jm @ system.response(jm.T)
         d = 0.5 * (d + d.T)
         q = np.zeros(jm.shape[0])
-        b = ((ct.gap if speculative_gap is None else speculative_gap) - zeta) / dt
+        b = (ct.gap - zeta) / dt
         sweeps = _pgs(d, rel0, b, float(nu), tangential, tol, max_sweeps, q)
         lam = q[:p].copy()
         t = -q[p:].copy() if tangential else None

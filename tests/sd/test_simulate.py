@@ -5,6 +5,7 @@ integrity of the three contact methods, block statistics, input errors.
 """
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -71,7 +72,7 @@ def _with_a_closing_pair(n, c, zeta):
     return pos
 
 
-@pytest.mark.parametrize("method", ["exact", "paper", "staged"])
+@pytest.mark.parametrize("method", ["exact", "paper", "frozen"])
 def test_mirror_image_under_reversed_shear_gives_the_same_eta_and_n1(method):
     """x -> -x with the shear reversed is the mirror image of the whole problem (contacts and
     friction included): eta = Sigma_12/gammadot, N1 and N2 are the same at every step."""
@@ -101,29 +102,54 @@ def test_contact_methods_keep_the_gap():
         assert s["contacts_mean"] > 0
 
 
-def test_staged_contacts_agree_with_exact_and_keep_the_gap_at_large_dt():
-    """``staged`` differs from ``exact`` only in the speculative gap of the later RK4 stages of
-    a step in which a contact closes: the two stress series agree to 8e-4 and 7e-4 (relative)
-    with a closing pair at dt = 0.01 and 0.0025 (the difference is how one closing event is
-    discretised, not an error that shrinks with dt; at c = 0.6, N = 25: 3e-5 rms over the first
-    strain unit). At dt = 0.04 the staged constraint keeps every stage outside the contact gap to
-    first order, so the deepest overlap left for push-back is several times shallower (measured
-    0.05 % against 3.6 % of zeta at c = 0.6, N = 25)."""
+def test_frozen_contacts_agree_with_exact_and_never_split_a_step_at_large_dt():
+    """``frozen`` differs from ``exact`` only in the contact geometry (gap, normal) of the later
+    RK4 stages of a step in which a contact is active: the stress series agree to 1.5e-3
+    (relative) with a closing pair at dt = 0.01 and 0.0025 (how one closing event is
+    discretised). At dt = 0.04, c = 0.6, nu = 10 (clusters rolling round each other) the frozen
+    constraint keeps every stage of every candidate pair outside the contact gap exactly, so no
+    step is split and nothing is left to push back, where ``exact`` splits steps (its stage
+    normals turn by O(dt) within the step: docs/tradeoffs.md section 6)."""
     n, c, zeta, nu = 9, 0.3, 1e-2, 1.0
     pos = _with_a_closing_pair(n, c, zeta)
     diff = []
     for dt in (0.01, 0.0025):
         runs = {m: sim.run(sim.Model(n, c, zeta, nu, sim.check_settings(
-            {"contact": m, "dt": dt, "discard": 0.0, "block": 0.1})), pos, int(round(0.4 / dt))) for m in ("exact", "staged")}
-        ex, st = runs["exact"].steps, runs["staged"].steps
+            {"contact": m, "dt": dt, "discard": 0.0, "block": 0.1})), pos, int(round(0.4 / dt))) for m in ("exact", "frozen")}
+        ex, fr = runs["exact"].steps, runs["frozen"].steps
         assert np.max(ex["contacts"]) > 0
-        diff.append(np.max(np.abs(st["eta"] - ex["eta"]) / ex["eta"]))
+        diff.append(np.max(np.abs(fr["eta"] - ex["eta"]) / ex["eta"]))
     assert max(diff) < 1.5e-3, diff
-    kw = dict(c=0.6, zeta=1e-3, nu=10.0, n=25, seed=1)
-    big = dict(kw, dt=0.04, strain=3.0, block=1.0)
-    ex, st = _short(contact="exact", **big).summary, _short(contact="staged", **big).summary
-    assert st["max_overlap_depth"] < 0.5 * ex["max_overlap_depth"], (st["max_overlap_depth"], ex["max_overlap_depth"])
-    assert st["min_gap"] > 0.99e-3 and ex["min_gap"] > 0.9e-3
+    big = dict(c=0.6, zeta=1e-3, nu=10.0, n=25, seed=1, dt=0.04, strain=3.0, block=1.0)
+    ex, fr = _short(contact="exact", **big).summary, _short(contact="frozen", **big).summary
+    assert ex["substeps"] > 0 and fr["substeps"] == 0, (ex["substeps"], fr["substeps"])
+    assert fr["max_overlap_depth"] < 1e-6 and fr["min_gap"] > (1 - 1e-6) * 1e-3
+    assert fr["contact_nonconverged"] == 0 and fr["contacts_mean"] > 1
+
+
+def test_freeze_matches_pairs_and_images():
+    """freeze() gives a stage's candidates the gap, normal and tangent of the same pair (same
+    i, j, nearest image) at the step's start; pairs new at the stage keep their own."""
+    from monostress.sd.contact import Contacts, freeze
+
+    def contacts(i, j, r):
+        r = np.asarray(r, float)
+        s = np.hypot(r[:, 0], r[:, 1])
+        nn = r / s[:, None]
+        return Contacts(np.array(i), np.array(j), r, nn, np.column_stack([-nn[:, 1], nn[:, 0]]), s - 2.0)
+
+    box = 3.0
+    base = contacts([0, 0, 1], [1, 1, 2], [[2.01, 0.0], [2.01 - box, 0.3], [0.0, 2.05]])
+    stage = contacts([0, 1, 0, 2], [1, 2, 1, 3], [[2.0, 0.05], [0.02, 2.03], [2.0 - box, 0.32], [2.1, 0.0]])
+    out = freeze(stage, base)
+    np.testing.assert_array_equal(out.r, stage.r)                           # separations: the stage's
+    for k, src in ((0, 0), (1, 2), (2, 1)):                                  # nearest image of each pair
+        np.testing.assert_array_equal(out.n[k], base.n[src])
+        np.testing.assert_array_equal(out.tau[k], base.tau[src])
+        assert out.gap[k] == base.gap[src]
+    np.testing.assert_array_equal(out.n[3], stage.n[3])                     # (2, 3): not at the start
+    assert out.gap[3] == stage.gap[3]
+    assert freeze(stage, contacts([], [], np.zeros((0, 2)))) is stage
 
 
 def test_block_statistics():
@@ -150,10 +176,12 @@ def test_bad_input_names_the_parameter(kw, name):
 
 def test_summary_has_the_documented_keys():
     s = _short().summary
-    for k in ("eta", "eta_err", "eta_std", "n1", "n1_err", "n2", "n2_err", "steps", "wall_s", "contacts_mean",
-              "min_gap", "overlap_corrections", "cluster_mean", "nblocks", "max_overlap_depth"):
+    for k in ("eta", "eta_err", "eta_std", "n1", "n1_err", "n2", "n2_err", "steps", "wall_s", "cpu_s",
+              "contacts_mean", "min_gap", "overlap_corrections", "cluster_mean", "nblocks", "max_overlap_depth"):
         assert k in s and isinstance(s[k], (int, float)) and not (isinstance(s[k], float) and math.isnan(s[k]))
     assert s["steps"] == 30 and s["nblocks"] == 3
+    # the stepping's CPU time: positive, and no more than its wall time allows on this machine
+    assert 0.0 < s["cpu_s"] <= 1.05 * s["wall_s"] * (os.cpu_count() or 1) + 0.05
 
 
 def test_checkpoint_resume_is_bit_identical(tmp_path):
@@ -171,6 +199,8 @@ def test_checkpoint_resume_is_bit_identical(tmp_path):
         with pytest.raises(KeyboardInterrupt):
             sim.simulate(**kw, checkpoint=path, checkpoint_every=0.5, progress=die)
         assert path.exists()
+        with np.load(path) as z:
+            wall_before, cpu_before = (float(x) for x in z["wall"])
         out = sim.simulate(**kw, checkpoint=path, checkpoint_every=0.5)
         assert out.summary["resumed_at_step"] == (96 if extra else 50)   # multiples of 3 with reuse
         assert not path.exists()                       # removed once the run is finished
@@ -178,6 +208,8 @@ def test_checkpoint_resume_is_bit_identical(tmp_path):
             assert np.array_equal(out.steps[col], ref.steps[col])
         assert out.series.equals(ref.series) and out.blocks.equals(ref.blocks)
         assert np.array_equal(out.final, ref.final)
+        # the clocks carry on across the resume: the resumed run counts the time before the kill
+        assert out.summary["cpu_s"] > cpu_before > 0.0 and out.summary["wall_s"] > wall_before > 0.0
         # a checkpoint of another run is ignored
         other = dict(kw, seed=3)
         sim.simulate(**other, checkpoint=path, checkpoint_every=0.5)

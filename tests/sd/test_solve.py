@@ -373,3 +373,33 @@ def test_input_errors():
         sv.solve(ok, -1.0)
     with pytest.raises(InputError):
         sv.solve(ok, 10.0, pair_forces=(np.array([0]), np.array([5]), np.zeros((1, 2))))
+
+
+# ---------------------------------------------------------------------------------------------
+# The LAPACK factorisations: the same numbers as the scipy.linalg routines they replace
+# ---------------------------------------------------------------------------------------------
+def test_factors_match_scipy_bit_for_bit():
+    from scipy.linalg import cho_factor, cho_solve, lu_factor, lu_solve
+
+    rng = np.random.default_rng(7)
+    a = rng.normal(size=(75, 75))
+    b = rng.normal(size=(75, 4))
+    spd = a @ a.T + 75.0 * np.eye(75)
+    f = sv._Factor(spd)
+    assert f.chol
+    sym = 0.5 * (spd + spd.T)
+    assert np.array_equal(f.solve(b), cho_solve(cho_factor(sym, lower=True), b))
+    assert np.array_equal(f.solve(b[:, 0]), cho_solve(cho_factor(sym, lower=True), b[:, 0]))
+    lu = sv._LU(a)
+    assert np.array_equal(lu.solve(b), lu_solve(lu_factor(a), b))
+    assert np.allclose(a @ lu.solve(b), b, rtol=0, atol=1e-10)
+    # indefinite: Cholesky fails, the LU of the symmetrised matrix takes over
+    ind = 0.5 * (a + a.T)
+    g = sv._Factor(ind)
+    assert not g.chol
+    assert np.array_equal(g.solve(b), lu_solve(lu_factor(ind), b))
+
+
+def test_singular_lu_warns():
+    with pytest.warns(RuntimeWarning, match="singular"):
+        sv._LU(np.array([[1.0, 2.0], [2.0, 4.0]]))
