@@ -29,7 +29,7 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         # Ewald mobility to 1e-4 and built once per step (lubrication and contacts stay exact at
         # every stage; reusing it over 0.2 strain units biases eta at c = 0.5 by +5 %):
         # docs/tradeoffs.md section 3
-        "fast": {"dt": 0.04, "far_field_every": 1, "ewald_tol": 1e-4, "contact": "frozen"},
+        "fast": {"dt": 0.04, "far_field_every": 1, "ewald_tol": 1e-4, "contact": "lagged"},
         "paper": {},
         # half the time step, Ewald to 1e-10, lubrication out to s = 6 (the cut-off is the
         # largest deterministic error of `paper`)

@@ -43,7 +43,7 @@ def _nu(text: str) -> float:
 @click.option("--fidelity", type=click.Choice(LEVELS), default=DEFAULT, show_default=True,
               help="Preset of the numerical settings (docs/tradeoffs.md); the options below override it.")
 @click.option("--dt", type=float, default=None, help="RK4 time step [default 0.01].")
-@click.option("--contact", type=click.Choice(("paper", "iterated", "exact", "frozen")), default=None,
+@click.option("--contact", type=click.Choice(("paper", "iterated", "exact", "lagged")), default=None,
               help="Contact-force method [default exact].")
 @click.option("--far-field", "far_field", type=click.Choice(("ewald", "none")), default=None,
               help="Far field: periodic Ewald SD mobility, or none (lubrication only) [default ewald].")

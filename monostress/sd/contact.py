@@ -35,19 +35,19 @@ Methods (``CONTACT_METHODS``):
   and |t| <= nu lambda with sigma = 0 while |t| < nu lambda and t = nu lambda sign(sigma) when
   sliding. Solved by block projected Gauss-Seidel over the contacts (2 x 2 exact local
   problems) to a relative tolerance.
-* ``frozen``: ``exact`` with the contact geometry of the start of the (sub)step for every RK4
-  stage: for a pair that is a candidate there, its gap gap_0, normal n_0 and tangent tau_0 (a
-  pair first met at a later stage uses its own), and the step's own length h:
-  lambda >= 0 _|_ w_0 + (gap_0 - zeta)/h >= 0 with w_0 = (U_j - U_i) . n_0. Every stage
-  velocity k then moves the pair, from the step's start, by a relative displacement delta with
-  n_0 . delta >= -(gap_0 - zeta) a for a stage fraction a <= 1, and since a centre distance is
-  at least its projection on n_0, |r_0 + delta| >= 2 + zeta exactly: the stage positions
-  x0 + (h/2) k1, x0 + (h/2) k2, x0 + h k3 and the RK4 combination (a convex combination of
-  k1 ... k4) all keep gap >= zeta (to the tolerance of the solve), so steps are not split for
-  the candidate pairs (docs/sd.md section 4). At the first stage it is ``exact``; the two agree
-  as h -> 0. (An earlier variant froze the gap but took the normal of each stage; the normal
-  turns by O(h) within a step, which let touching pairs overlap by O(h^2) at the stages:
-  docs/tradeoffs.md section 6.)
+* ``lagged``: ``exact`` with two quantities lagged to the start of the (sub)step for every RK4
+  stage. (1) The speculative gap: lambda >= 0 _|_ w + (gap_0 - zeta)/h >= 0, with gap_0 the
+  pair's gap where the step starts and h the step's own length (a pair first met at a later stage
+  uses its own gap): every stage velocity obeys one bound on each pair's approach, so the stage
+  positions and the RK4 combination keep gap >= zeta to first order in h. (2) Friction acts only
+  between surfaces in contact at the step's start (gap_0 <= zeta (1 + TOUCH_FRICTION)): a
+  speculative contact, which the constraint stops before it touches, gets its normal force but
+  no tangential one. With ``exact``, a pair still approaching gets a normal force for the whole
+  step it closes in and, with it, a Coulomb bound nu lambda > 0 that lets it stick before it
+  touches: an O(dt) excess of sticking, +15 % in eta at c = 0.6, nu = 10 with dt = 0.04
+  (+4.9 % at 0.02, +1.4 % at 0.01) when only (1) is lagged; with (2) as well the same run is
+  within its statistical error of ``paper`` (docs/tradeoffs.md section 6). At the first stage of
+  a step without approaching pairs it is ``exact``; the two agree as h -> 0.
 """
 
 from __future__ import annotations
@@ -60,11 +60,14 @@ import numpy as np
 
 from .nearfield import find_pairs
 
-CONTACT_METHODS = ("paper", "iterated", "exact", "frozen")
+CONTACT_METHODS = ("paper", "iterated", "exact", "lagged")
 #: Methods solving the complementarity problem (speculative gap constraint, PGS).
-COMPLEMENTARITY = ("exact", "frozen")
+COMPLEMENTARITY = ("exact", "lagged")
 #: Relative tolerance of "touching" for the paper's methods: gap <= zeta (1 + TOUCH).
 TOUCH = 1e-6
+#: ``lagged``: surfaces within zeta (1 + TOUCH_FRICTION) at the step's start are in contact and
+#: carry friction (the constraint holds a touching pair at zeta to the solver's tolerance).
+TOUCH_FRICTION = 1e-3
 
 
 def paper_normal_coefficient(zeta: float) -> float:
@@ -109,30 +112,25 @@ def candidates(pos, box: float, gamma: float, reach: float) -> Contacts:
     return Contacts(i, j, r, n, tau, s - 2.0)
 
 
-def freeze(ct: Contacts, base: Contacts) -> Contacts:
-    """``ct`` (candidates at an RK4 stage) with the gap, normal and tangent of ``base`` (the
-    candidates at the start of the step) for every pair found in both: the same (i, j) and the
-    image whose separation is nearest (two images of one pair differ by a lattice vector, at
-    least L apart; a match must be closer than 1). The separations r stay the stage's own."""
+def lag(ct: Contacts, base: Contacts) -> np.ndarray:
+    """The gaps of ``base`` (the candidates at the start of the step) for the pairs of ``ct``
+    (the candidates at an RK4 stage) found in both -- the same (i, j) and the image whose
+    separation is nearest (two images of one pair are a lattice vector, at least L, apart; a
+    match must be closer than 1) -- and the stage's own gap for the others."""
+    gap = ct.gap.copy()
     if len(ct) == 0 or len(base) == 0:
-        return ct
+        return gap
     where: dict[tuple[int, int], list[int]] = {}
     for k, key in enumerate(zip(base.i.tolist(), base.j.tolist())):
         where.setdefault(key, []).append(k)
-    src = np.full(len(ct), -1)
     for k, key in enumerate(zip(ct.i.tolist(), ct.j.tolist())):
         cand = where.get(key)
         if cand:
             d = [float(np.sum((base.r[m] - ct.r[k]) ** 2)) for m in cand]
             best = int(np.argmin(d))
             if d[best] < 1.0:
-                src[k] = cand[best]
-    hit = src >= 0
-    if not np.any(hit):
-        return ct
-    n, tau, gap = ct.n.copy(), ct.tau.copy(), ct.gap.copy()
-    n[hit], tau[hit], gap[hit] = base.n[src[hit]], base.tau[src[hit]], base.gap[src[hit]]
-    return Contacts(ct.i, ct.j, ct.r, n, tau, gap)
+                gap[k] = base.gap[cand[best]]
+    return gap
 
 
 def jacobian(ct: Contacts, nsph: int, tangential: bool) -> np.ndarray:
@@ -227,8 +225,9 @@ def _local(rn, rt, ann, ant, att, nu):
 @numba.njit(cache=True)
 def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q):
     """Block projected Gauss-Seidel for the contact complementarity problem (module docstring).
-    d (m, m), m = p or 2p; u0 (m); b (p) the speculative slack (gap - zeta)/dt; q (m) in/out
-    (initial guess, solution [lambda; -t]). Returns the sweeps used (negative: not converged)."""
+    d (m, m), m = p or 2p; u0 (m); b (p) the speculative slack (gap - zeta)/dt; nu (p) the
+    friction coefficient of each contact; q (m) in/out (initial guess, solution [lambda; -t]).
+    Returns the sweeps used (negative: not converged)."""
     p = b.shape[0]
     m = q.shape[0]
     u = u0 + d @ q
@@ -248,7 +247,7 @@ def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q):
                 if not tangential:
                     lam = -(rn + b[c]) / d[c, c]
                 else:
-                    lam, qt = _local(rn + b[c], rt, d[c, c], d[c, p + c], d[p + c, p + c], nu)
+                    lam, qt = _local(rn + b[c], rt, d[c, c], d[c, p + c], d[p + c, p + c], nu[c])
             dl = lam - lam_old
             if dl != 0.0:
                 for k in range(m):
@@ -286,10 +285,11 @@ class ContactSolution:
 
 
 def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *, dt: float = 0.01,
-                   iterations: int = 3, tol: float = 1e-10, max_sweeps: int = 1000) -> ContactSolution:
+                   iterations: int = 3, tol: float = 1e-10, max_sweeps: int = 1000,
+                   lagged_gap: np.ndarray | None = None) -> ContactSolution:
     """Contact forces for the candidate contacts ``ct`` given the factorised SD ``system``
-    (:class:`.solve.System`) at the same configuration (``frozen``: ``ct`` as :func:`freeze`
-    makes it, ``dt`` the length of the (sub)step)."""
+    (:class:`.solve.System`) at the same configuration. ``lagged``: ``lagged_gap`` (:func:`lag`)
+    gives the step-start gaps and ``dt`` the length of the (sub)step."""
     nsph = system.n
     gd = system.shear_rate
     tangential = nu > 0.0
@@ -306,8 +306,12 @@ def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *,
         d = jm @ system.response(jm.T)
         d = 0.5 * (d + d.T)
         q = np.zeros(jm.shape[0])
-        b = (ct.gap - zeta) / dt
-        sweeps = _pgs(d, rel0, b, float(nu), tangential, tol, max_sweeps, q)
+        gap = ct.gap if lagged_gap is None else lagged_gap
+        b = (gap - zeta) / dt
+        nus = np.full(p, float(nu))
+        if method == "lagged" and tangential:
+            nus[gap > zeta * (1.0 + TOUCH_FRICTION)] = 0.0    # not touching yet: no friction
+        sweeps = _pgs(d, rel0, b, nus, tangential, tol, max_sweeps, q)
         lam = q[:p].copy()
         t = -q[p:].copy() if tangential else None
     else:

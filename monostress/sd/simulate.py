@@ -34,7 +34,7 @@ import pandas as pd
 
 from ..errors import InputError, OverlapError
 from .cell import C_MAX, box_side, mean_cluster_size, random_configuration, reset_strain
-from .contact import COMPLEMENTARITY, CONTACT_METHODS, TOUCH, candidates, freeze, push_apart, solve_contacts
+from .contact import COMPLEMENTARITY, CONTACT_METHODS, TOUCH, candidates, lag, push_apart, solve_contacts
 from .farfield import ewald_setup
 from .integrate import State, rk4_step
 from .nearfield import DEFAULT_CUTOFF
@@ -46,9 +46,9 @@ MODEL_VERSION = "sd-1"
 #: Numerical settings: name -> (type, default, lower, upper, meaning); closed ranges.
 SETTINGS = {
     "dt": (float, 0.01, 1e-5, 0.1, "RK4 time step, strain units"),
-    "contact": (str, "exact", None, None, "contact forces: paper (eqs 3.1-3.2) | iterated | exact | frozen "
-                                          "(exact, with the contact gaps and normals of the step's start for "
-                                          "every RK4 stage)"),
+    "contact": (str, "exact", None, None, "contact forces: paper (eqs 3.1-3.2) | iterated | exact | lagged "
+                                          "(exact, with the speculative gaps and the frictional contacts of the "
+                                          "step's start for every RK4 stage)"),
     "far_field": (str, "ewald", None, None, "far field: ewald (periodic SD mobility) | none (lubrication only)"),
     "far_field_every": (int, 0, 0, 100000,
                         "0: the Ewald mobility is rebuilt at every RK4 stage (exact); k >= 1: once every k "
@@ -177,13 +177,13 @@ class Model:
         self.reach = zeta + 4.0 * settings["dt"] if settings["contact"] in COMPLEMENTARITY \
             else zeta * (1.0 + 2.0 * TOUCH)
         self._far = None
-        self.frozen = settings["contact"] == "frozen"
-        self._h = settings["dt"]    # length of the (sub)step being taken (frozen contacts)
-        self._base = None           # frozen: the candidate contacts at the start of that (sub)step
+        self.lagged = settings["contact"] == "lagged"
+        self._h = settings["dt"]    # length of the (sub)step being taken (lagged contacts)
+        self._base = None           # lagged: the candidate contacts at the start of that (sub)step
 
     def begin_substep(self, h: float) -> None:
-        """Called before every RK4 (sub)step of length ``h`` (halved steps included): the frozen
-        contact method takes the contact geometry of the configuration it starts from."""
+        """Called before every RK4 (sub)step of length ``h`` (halved steps included): the lagged
+        contact method takes the gaps of the configuration it starts from."""
         self._h = h
         self._base = None
 
@@ -204,12 +204,13 @@ class Model:
         if self.far_every:
             self._far = system.far
         ct = candidates(pos, self.box, g, self.reach)
-        if self.frozen:
+        lagged_gap = None
+        if self.lagged:
             if self._base is None:
                 self._base = ct
-            ct = freeze(ct, self._base)
-        sol = solve_contacts(system, ct, self.zeta, self.nu, s["contact"], dt=self._h if self.frozen else s["dt"],
-                             iterations=s["iterations"])
+            lagged_gap = lag(ct, self._base)
+        sol = solve_contacts(system, ct, self.zeta, self.nu, s["contact"], dt=self._h if self.lagged else s["dt"],
+                             iterations=s["iterations"], lagged_gap=lagged_gap)
         res = result(system, pos, self.box, sol.force, sol.dipole)
         r = system.pairs[2]
         gaps = np.hypot(r[:, 0], r[:, 1]) - 2.0

@@ -143,7 +143,7 @@ def test_pgs_frictionless_matches_enumeration(seed):
     u0 = rng.normal(size=p)
     b = np.abs(rng.normal(size=p)) * 0.2
     q = np.zeros(p)
-    sweeps = ct._pgs(d, u0, b, 0.0, False, 1e-13, 100000, q)
+    sweeps = ct._pgs(d, u0, b, np.zeros(p), False, 1e-13, 100000, q)
     assert sweeps > 0
     np.testing.assert_allclose(q, _enumerate_lcp(d, u0, b), rtol=1e-8, atol=1e-10)
 
@@ -163,7 +163,7 @@ def test_pgs_friction_satisfies_the_contact_laws(nu):
     u0[:p] = -np.abs(u0[:p])          # approaching
     b = np.zeros(p)
     q = np.zeros(2 * p)
-    assert ct._pgs(d, u0, b, nu, True, 1e-13, 100000, q) > 0
+    assert ct._pgs(d, u0, b, np.full(p, nu), True, 1e-13, 100000, q) > 0
     lam, t = q[:p], -q[p:]
     rel = u0 + d @ q
     w, sig = rel[:p] + b, rel[p:]
@@ -210,4 +210,4 @@ def test_pgs_reports_nonconvergence():
     u0 = rng.normal(size=2 * p)
     u0[:p] = -np.abs(u0[:p])
     q = np.zeros(2 * p)
-    assert ct._pgs(d, u0, np.zeros(p), math.inf, True, 1e-13, 2000, q) == -2000
+    assert ct._pgs(d, u0, np.zeros(p), np.full(p, math.inf), True, 1e-13, 2000, q) == -2000

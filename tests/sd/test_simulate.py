@@ -72,7 +72,7 @@ def _with_a_closing_pair(n, c, zeta):
     return pos
 
 
-@pytest.mark.parametrize("method", ["exact", "paper", "frozen"])
+@pytest.mark.parametrize("method", ["exact", "paper", "lagged"])
 def test_mirror_image_under_reversed_shear_gives_the_same_eta_and_n1(method):
     """x -> -x with the shear reversed is the mirror image of the whole problem (contacts and
     friction included): eta = Sigma_12/gammadot, N1 and N2 are the same at every step."""
@@ -102,54 +102,72 @@ def test_contact_methods_keep_the_gap():
         assert s["contacts_mean"] > 0
 
 
-def test_frozen_contacts_agree_with_exact_and_never_split_a_step_at_large_dt():
-    """``frozen`` differs from ``exact`` only in the contact geometry (gap, normal) of the later
-    RK4 stages of a step in which a contact is active: the stress series agree to 1.5e-3
-    (relative) with a closing pair at dt = 0.01 and 0.0025 (how one closing event is
-    discretised). At dt = 0.04, c = 0.6, nu = 10 (clusters rolling round each other) the frozen
-    constraint keeps every stage of every candidate pair outside the contact gap exactly, so no
-    step is split and nothing is left to push back, where ``exact`` splits steps (its stage
-    normals turn by O(dt) within the step: docs/tradeoffs.md section 6)."""
+def test_lagged_contacts_agree_with_exact_at_small_dt_and_keep_the_gap_at_large_dt():
+    """``lagged`` differs from ``exact`` in the speculative gap of the later RK4 stages and in
+    friction, which only touching pairs carry: with a closing pair at dt = 0.01 and 0.0025 the
+    stress series agree to 1.5e-3 (relative; how one closing event is discretised). At dt = 0.04
+    the lagged gap keeps every stage outside the contact gap to first order, so the deepest
+    overlap left for push-back is several times shallower than with ``exact``."""
     n, c, zeta, nu = 9, 0.3, 1e-2, 1.0
     pos = _with_a_closing_pair(n, c, zeta)
     diff = []
     for dt in (0.01, 0.0025):
         runs = {m: sim.run(sim.Model(n, c, zeta, nu, sim.check_settings(
-            {"contact": m, "dt": dt, "discard": 0.0, "block": 0.1})), pos, int(round(0.4 / dt))) for m in ("exact", "frozen")}
-        ex, fr = runs["exact"].steps, runs["frozen"].steps
+            {"contact": m, "dt": dt, "discard": 0.0, "block": 0.1})), pos, int(round(0.4 / dt))) for m in ("exact", "lagged")}
+        ex, lg = runs["exact"].steps, runs["lagged"].steps
         assert np.max(ex["contacts"]) > 0
-        diff.append(np.max(np.abs(fr["eta"] - ex["eta"]) / ex["eta"]))
+        diff.append(np.max(np.abs(lg["eta"] - ex["eta"]) / ex["eta"]))
     assert max(diff) < 1.5e-3, diff
     big = dict(c=0.6, zeta=1e-3, nu=10.0, n=25, seed=1, dt=0.04, strain=3.0, block=1.0)
-    ex, fr = _short(contact="exact", **big).summary, _short(contact="frozen", **big).summary
-    assert ex["substeps"] > 0 and fr["substeps"] == 0, (ex["substeps"], fr["substeps"])
-    assert fr["max_overlap_depth"] < 1e-6 and fr["min_gap"] > (1 - 1e-6) * 1e-3
-    assert fr["contact_nonconverged"] == 0 and fr["contacts_mean"] > 1
+    ex, lg = _short(contact="exact", **big).summary, _short(contact="lagged", **big).summary
+    assert lg["max_overlap_depth"] < 0.5 * ex["max_overlap_depth"], (lg["max_overlap_depth"], ex["max_overlap_depth"])
+    assert lg["min_gap"] > 0.99e-3 and ex["min_gap"] > 0.9e-3
 
 
-def test_freeze_matches_pairs_and_images():
-    """freeze() gives a stage's candidates the gap, normal and tangent of the same pair (same
-    i, j, nearest image) at the step's start; pairs new at the stage keep their own."""
-    from monostress.sd.contact import Contacts, freeze
+def test_lagged_friction_acts_only_between_touching_surfaces():
+    """A pair approaching from a gap of 1.01 zeta that would close within the step gets a normal
+    force from the speculative constraint under both methods; with ``exact`` it also gets a
+    tangential force (its Coulomb bound nu lambda > 0 lets it stick before it touches), with
+    ``lagged`` none until it touches. A touching pair gets friction under both."""
+    from monostress.sd import contact as ct
+    from monostress.sd.solve import System
+
+    zeta, nu, dt = 1e-3, 10.0, 0.04
+    out = {}
+    for label, gap in (("approaching", 1.01 * zeta), ("touching", zeta * (1.0 + 1e-9))):
+        # two spheres on a line at -45 degrees in a large cell: the shear pushes them together
+        box = 40.0
+        d = (2.0 + gap) * np.array([math.cos(-0.25 * math.pi), math.sin(-0.25 * math.pi)])
+        pos = np.array([[10.0, 10.0], [10.0, 10.0]]) + np.array([[0.0, 0.0], d])
+        system = System(pos, box, 0.0, far_field="none")
+        cands = ct.candidates(pos, box, 0.0, zeta + 4.0 * dt)
+        for method in ("exact", "lagged"):
+            sol = ct.solve_contacts(system, cands, zeta, nu, method, dt=dt, lagged_gap=cands.gap)
+            out[label, method] = (float(sol.lam[0]), float(sol.t[0]))
+    assert out["approaching", "exact"][0] > 0 and out["approaching", "lagged"][0] > 0
+    assert abs(out["approaching", "exact"][1]) > 0 and out["approaching", "lagged"][1] == 0.0
+    for method in ("exact", "lagged"):
+        assert out["touching", method][0] > 0 and abs(out["touching", method][1]) > 0
+
+
+def test_lag_matches_pairs_and_images():
+    """lag() gives a stage's candidates the gap of the same pair (same i, j, nearest image) at
+    the step's start; pairs new at the stage keep their own."""
+    from monostress.sd.contact import Contacts, lag
 
     def contacts(i, j, r):
-        r = np.asarray(r, float)
+        r = np.asarray(r, float).reshape(-1, 2)
         s = np.hypot(r[:, 0], r[:, 1])
         nn = r / s[:, None]
-        return Contacts(np.array(i), np.array(j), r, nn, np.column_stack([-nn[:, 1], nn[:, 0]]), s - 2.0)
+        return Contacts(np.array(i, int), np.array(j, int), r, nn, np.column_stack([-nn[:, 1], nn[:, 0]]), s - 2.0)
 
     box = 3.0
     base = contacts([0, 0, 1], [1, 1, 2], [[2.01, 0.0], [2.01 - box, 0.3], [0.0, 2.05]])
     stage = contacts([0, 1, 0, 2], [1, 2, 1, 3], [[2.0, 0.05], [0.02, 2.03], [2.0 - box, 0.32], [2.1, 0.0]])
-    out = freeze(stage, base)
-    np.testing.assert_array_equal(out.r, stage.r)                           # separations: the stage's
-    for k, src in ((0, 0), (1, 2), (2, 1)):                                  # nearest image of each pair
-        np.testing.assert_array_equal(out.n[k], base.n[src])
-        np.testing.assert_array_equal(out.tau[k], base.tau[src])
-        assert out.gap[k] == base.gap[src]
-    np.testing.assert_array_equal(out.n[3], stage.n[3])                     # (2, 3): not at the start
-    assert out.gap[3] == stage.gap[3]
-    assert freeze(stage, contacts([], [], np.zeros((0, 2)))) is stage
+    gap = lag(stage, base)
+    np.testing.assert_array_equal(gap[:3], base.gap[[0, 2, 1]])              # nearest image of each pair
+    assert gap[3] == stage.gap[3]                                            # (2, 3): new at the stage
+    np.testing.assert_array_equal(lag(stage, contacts([], [], [])), stage.gap)
 
 
 def test_block_statistics():

@@ -93,7 +93,7 @@ def test_simulate_fidelity_is_applied_recorded_and_overridable(tmp_path):
             "--block", "0.1", "--no-progress", "--store", store, "--format", "json"]
     out = json.loads(CliRunner().invoke(monostress, [*base, "--fidelity", "fast"], catch_exceptions=False).output)
     assert out["fidelity"] == "fast" and out["dt"] == 0.04 and out["far_field_every"] == 1 and out["steps"] == 10
-    assert out["contact"] == "frozen"
+    assert out["contact"] == "lagged"
     over = json.loads(CliRunner().invoke(monostress, [*base, "--fidelity", "fast", "--far-field-every", "0"],
                                          catch_exceptions=False).output)
     assert over["far_field_every"] == 0 and over["dt"] == 0.04 and over["run_id"] != out["run_id"]
