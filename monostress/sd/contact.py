@@ -103,8 +103,16 @@ class Contacts:
 def candidates(pos, box: float, gamma: float, reach: float) -> Contacts:
     """Pairs (images of the sheared lattice included, a sphere and its own image excluded) with
     surface gap < ``reach``."""
-    i, j, r = find_pairs(pos, box, gamma, 2.0 + reach)
-    keep = i != j
+    return candidates_among(find_pairs(pos, box, gamma, 2.0 + reach), reach)
+
+
+def candidates_among(pairs, reach: float) -> Contacts:
+    """:func:`candidates` from a pair list (i, j, r) of :func:`.nearfield.find_pairs` with a
+    cut-off of at least 2 + ``reach`` (the same pairs, in the same order, as a search with
+    2 + ``reach`` finds: the search's own distance test, x^2 + y^2 < cut-off^2)."""
+    i, j, r = pairs
+    cut = float(2.0 + reach)
+    keep = (i != j) & (r[:, 0] * r[:, 0] + r[:, 1] * r[:, 1] < cut * cut)
     i, j, r = i[keep], j[keep], r[keep]
     s = np.hypot(r[:, 0], r[:, 1])
     n = r / s[:, None] if len(s) else np.zeros((0, 2))
@@ -137,20 +145,26 @@ def jacobian(ct: Contacts, nsph: int, tangential: bool) -> np.ndarray:
     """Rows w (P) then, if ``tangential``, sigma (P) as linear maps of the disturbance velocity
     v = [U - U_inf (x, y per sphere); Omega - Omega_inf] (3N columns)."""
     p = len(ct)
-    rows = 2 * p if tangential else p
-    jm = np.zeros((rows, 3 * nsph))
-    a = np.arange(p)
-    # every entry is written once (i != j, one row per pair); "+ 0.0" keeps the zeros positive
-    for c in range(2):
-        jm[a, 2 * ct.i + c] = -ct.n[:, c] + 0.0
-        jm[a, 2 * ct.j + c] = ct.n[:, c] + 0.0
-    if tangential:
-        for c in range(2):
-            jm[p + a, 2 * ct.i + c] = -ct.tau[:, c] + 0.0
-            jm[p + a, 2 * ct.j + c] = ct.tau[:, c] + 0.0
-        jm[p + a, 2 * nsph + ct.i] = -1.0
-        jm[p + a, 2 * nsph + ct.j] = -1.0
+    jm = np.zeros((2 * p if tangential else p, 3 * nsph))
+    if p:
+        _fill_jacobian(jm, ct.i, ct.j, ct.n, ct.tau, nsph, tangential)
     return jm
+
+
+@numba.njit(cache=True)
+def _fill_jacobian(jm, i, j, n, tau, nsph, tangential):
+    # every entry is written once (i != j, one row per pair); "+ 0.0" keeps the zeros positive
+    p = i.shape[0]
+    for a in range(p):
+        for c in range(2):
+            jm[a, 2 * i[a] + c] = -n[a, c] + 0.0
+            jm[a, 2 * j[a] + c] = n[a, c] + 0.0
+            if tangential:
+                jm[p + a, 2 * i[a] + c] = -tau[a, c] + 0.0
+                jm[p + a, 2 * j[a] + c] = tau[a, c] + 0.0
+        if tangential:
+            jm[p + a, 2 * nsph + i[a]] = -1.0
+            jm[p + a, 2 * nsph + j[a]] = -1.0
 
 
 def ambient(ct: Contacts, shear_rate: float, tangential: bool) -> np.ndarray:

@@ -34,7 +34,7 @@ import pandas as pd
 
 from ..errors import InputError, OverlapError
 from .cell import C_MAX, box_side, mean_cluster_size, random_configuration, reset_strain
-from .contact import COMPLEMENTARITY, CONTACT_METHODS, TOUCH, candidates, lag, push_apart, solve_contacts
+from .contact import COMPLEMENTARITY, CONTACT_METHODS, TOUCH, candidates, candidates_among, lag, push_apart, solve_contacts
 from .farfield import ewald_setup
 from .integrate import State, rk4_step
 from .nearfield import DEFAULT_CUTOFF
@@ -203,7 +203,9 @@ class Model:
                         tol=s["ewald_tol"], setup=setup, shear_rate=self.shear_rate, far=self._far)
         if self.far_every:
             self._far = system.far
-        ct = candidates(pos, self.box, g, self.reach)
+        # the contact candidates are among the lubricated pairs unless the reach exceeds the cut-off
+        ct = candidates_among(system.pairs, self.reach) if 2.0 + self.reach <= s["lub_cutoff"] \
+            else candidates(pos, self.box, g, self.reach)
         lagged_gap = None
         if self.lagged:
             if self._base is None:
