@@ -25,10 +25,11 @@ DEFAULT = "paper"
 #: kind -> level -> settings that differ from the kind's defaults.
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "sd": {
-        # 4x fewer steps with stage-consistent contacts (no deep overlaps at the large step), the
-        # Ewald mobility to 1e-4 and built once per step (lubrication and contacts stay exact at
-        # every stage; reusing it over 0.2 strain units biases eta at c = 0.5 by +5 %):
-        # docs/tradeoffs.md section 3
+        # 4x fewer steps with lagged contacts (step-start speculative gaps: no deep overlaps at
+        # the large step; friction only between touching surfaces: no O(dt) excess of sticking,
+        # docs/tradeoffs.md section 6), the Ewald mobility to 1e-4 and built once per step
+        # (lubrication and contacts stay exact at every stage; reusing it over 0.2 strain units
+        # biases eta at c = 0.5 by +5 %): docs/tradeoffs.md section 3
         "fast": {"dt": 0.04, "far_field_every": 1, "ewald_tol": 1e-4, "contact": "lagged"},
         "paper": {},
         # half the time step, Ewald to 1e-10, lubrication out to s = 6 (the cut-off is the
@@ -42,12 +43,24 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     },
 }
 
+#: The largest area fraction at which the fast preset takes its wider step (SCENE_RULES).
+FAST_WIDE_STEP_C = 0.3
+
+#: kind -> level -> [(predicate on the run's parameters, settings)]: a preset's settings that
+#: depend on the scene. Applied in order after the preset, only to settings the preset (not the
+#: user) chose; docs/tradeoffs.md section 3.
+SCENE_RULES: dict[str, dict[str, list[tuple[Any, dict[str, Any]]]]] = {
+    "sd": {
+        # dilute and moderately dense cells: the RK4 step error is invisible up to dt = 0.08 and
+        # contacts are rare enough that the large step splits almost no steps
+        "fast": [(lambda params: params.get("c", 1.0) <= FAST_WIDE_STEP_C, {"dt": 0.08})],
+    },
+}
 #: kind -> level -> the accuracy the trade-off study backs (docs/tradeoffs.md).
 ACCURACY: dict[str, dict[str, str]] = {
     "sd": {
-        "fast": "eta within 1.5 % and N1 within the statistical error of `paper` on the figure 4 "
-                "protocol for nu = 0 (c <= 0.6), nu = inf (c <= 0.4) and nu = 10 at c = 0.5; biased at "
-                "c = 0.6, nu = 10 (+15 %; warned for friction at c >= 0.5)",
+        "fast": "eta within 2.5 % and N1 within 2 standard errors of `paper` at every point of the "
+                "figure 4 protocol (N = 25, c = 0.1 ... 0.6, nu = 0, inf, 10; |z| <= 1.8 in eta)",
         "paper": "deterministic error 3e-4 (c = 0.2) to 5e-3 (c = 0.6) in eta, from the lubrication "
                  "cut-off; below the statistical error of the paper protocol",
         "accurate": "deterministic error <= 1.2e-4 in eta: the reference for the bias of `paper`",
@@ -76,6 +89,19 @@ def preset(kind: str, level: str) -> dict[str, Any]:
     return dict(PRESETS[kind][check_level(kind, level)])
 
 
-def resolve(kind: str, level: str | None, explicit: Mapping[str, Any]) -> dict[str, Any]:
-    """The preset's settings overridden by ``explicit`` (the settings given knob by knob)."""
-    return {**preset(kind, level or DEFAULT), **explicit}
+def scene(kind: str, level: str, params: Mapping[str, Any]) -> dict[str, Any]:
+    """The scene-dependent settings of preset ``level`` of ``kind`` for a run with ``params``
+    (:data:`SCENE_RULES`; empty when none applies)."""
+    out: dict[str, Any] = {}
+    for applies, settings in SCENE_RULES.get(kind, {}).get(check_level(kind, level), ()):
+        if applies(params):
+            out.update(settings)
+    return out
+
+
+def resolve(kind: str, level: str | None, explicit: Mapping[str, Any],
+            params: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The preset's settings (with its scene rules for ``params``, if given) overridden by
+    ``explicit`` (the settings given knob by knob)."""
+    level = level or DEFAULT
+    return {**preset(kind, level), **(scene(kind, level, params) if params is not None else {}), **explicit}

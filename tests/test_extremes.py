@@ -128,8 +128,10 @@ def test_rolling_above_the_jamming_fraction_warns_and_pi_over_4_is_refused():
     assert [k for k, _ in sim.advisories(0.5, math.inf)] == ["nu"]
     assert sim.advisories(0.4, math.inf) == [] and sim.advisories(0.6, 10.0) == []
     assert [k for k, _ in sim.advisories(0.65, 0.0)] == ["c"]
-    # the fast preset's time step with friction in a dense cell (biased there: docs/tradeoffs.md)
+    # a large time step with friction in a dense cell: biased unless contacts are lagged (docs/tradeoffs.md 6)
     assert [k for k, _ in sim.advisories(0.6, 10.0, 0.04)] == ["dt"]
+    assert [k for k, _ in sim.advisories(0.5, 10.0, 0.02, "exact")] == ["dt"]
+    assert sim.advisories(0.6, 10.0, 0.04, "lagged") == []                # the fast preset's contacts
     assert sim.advisories(0.6, 10.0, 0.01) == [] and sim.advisories(0.6, 0.0, 0.04) == []
     assert sim.advisories(0.4, 10.0, 0.04) == []
     with pytest.warns(sim.ModelWarning, match="jam"):

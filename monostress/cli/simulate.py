@@ -80,11 +80,12 @@ def simulate(c, zeta, nu_text, n, strain, seed, fidelity, store_dir, force, fmt,
         key = str(exc).split(" ", 1)[0]
         opt = next((o for o, s in SETTING_OPTIONS.items() if s == key), "--" + key)
         raise bad(opt, str(exc)) from None
-    dt = resolve("sd", fidelity, settings).get("dt", sim.SETTINGS["dt"][1])
+    resolved = resolve("sd", fidelity, settings, {"c": c, "zeta": zeta, "nu": nu, "n": n})
+    dt = resolved.get("dt", sim.SETTINGS["dt"][1])
     if dt > strain:
         raise bad("--strain", f"{strain!r} is shorter than one time step (strain >= dt)")
 
-    for _, note in sim.advisories(c, nu, dt):
+    for _, note in sim.advisories(c, nu, dt, resolved.get("contact", sim.SETTINGS["contact"][1])):
         click.echo(f"warning: {note}", err=True)
     data = {"kind": "sd", "name": "simulate", "fidelity": fidelity,
             "axes": {"c": [c], "zeta": [zeta], "nu": [nu], "n": [n], "strain": [strain], "seed": [seed]},

@@ -77,22 +77,25 @@ class ModelWarning(UserWarning):
     """The run is allowed but outside the range where the model has been shown to be meaningful."""
 
 
-#: At and above this area fraction, with friction, a time step above this one can bias eta (the
-#: fast preset at c = 0.6, nu = 10: +15 %, 4.3 standard errors; at c = 0.5: +2 %, 1 standard
-#: error; docs/tradeoffs.md).
+#: At and above this area fraction, with friction, a time step above this one biases eta unless
+#: contacts are ``lagged``: a speculative contact sticks before it touches (exact contacts at
+#: c = 0.6, nu = 10, dt = 0.04: +4 % and one run of four stopped by an overlap; lagging only the
+#: gap: +15 %; docs/tradeoffs.md section 6).
 DENSE_FRICTION_C = 0.5
 DENSE_FRICTION_DT = 0.01
 
 
-def advisories(c: float, nu: float, dt: float | None = None) -> list[tuple[str, str]]:
-    """``(name, message)`` for every way (c, nu) -- and the time step ``dt`` if given -- lies
-    outside the validated range (not an error: the run goes ahead; ``monostress sweep`` and
-    ``simulate`` print these, :func:`simulate` warns with :class:`ModelWarning`)."""
+def advisories(c: float, nu: float, dt: float | None = None, contact: str = "exact") -> list[tuple[str, str]]:
+    """``(name, message)`` for every way (c, nu) -- and the time step ``dt`` with the contact
+    method ``contact`` if given -- lies outside the validated range (not an error: the run goes
+    ahead; ``monostress sweep`` and ``simulate`` print these, :func:`simulate` warns with
+    :class:`ModelWarning`)."""
     out = []
-    if dt is not None and dt > DENSE_FRICTION_DT and nu > 0.0 and c >= DENSE_FRICTION_C:
-        out.append(("dt", (f"dt = {dt:g} with friction (nu = {nu:g}) at c = {c:g} >= {DENSE_FRICTION_C:g}: the "
-                           f"trade-off study finds eta biased high there (+15 % at c = 0.6, nu = 10 with the "
-                           f"fast preset); the paper preset's dt = {DENSE_FRICTION_DT:g} is the validated step")))
+    if dt is not None and dt > DENSE_FRICTION_DT and nu > 0.0 and c >= DENSE_FRICTION_C and contact != "lagged":
+        out.append(("dt", (f"dt = {dt:g} with friction (nu = {nu:g}) at c = {c:g} >= {DENSE_FRICTION_C:g} and "
+                           f"contact = {contact!r}: speculative contacts stick before they touch, which biases "
+                           f"eta high (+4 % with exact contacts at dt = 0.04, c = 0.6, nu = 10); use "
+                           f"dt <= {DENSE_FRICTION_DT:g} or contact = 'lagged' (the fast preset)")))
     if math.isinf(nu) and c > ROLLING_JAM_C:
         out.append(("nu", (f"nu = inf at c = {c:g} > {ROLLING_JAM_C:g}: rolling spheres jam there (the paper "
                            f"could not simulate it and used nu = 10 above c = 0.4); expect step halvings, "
@@ -273,7 +276,7 @@ def simulate(c: float, zeta: float, nu: float, n: int = 25, strain: float = 200.
     (before anything runs) and :class:`SimulationError` if the run breaks down."""
     check_params(c, zeta, nu, n, strain, seed)
     s = check_settings(settings)
-    for _, message in advisories(c, nu, s["dt"]):
+    for _, message in advisories(c, nu, s["dt"], s["contact"]):
         warnings.warn(message, ModelWarning, stacklevel=2)
     steps = int(round(strain / s["dt"]))
     if steps < 1:

@@ -91,7 +91,7 @@ class SweepConfig:
     def points(self) -> list[Point]:
         """The grid: the product of the product axes and zip groups, in TOML order (the last
         factor varies fastest)."""
-        return list(_points(self.axes, self.fixed, self.settings, self.origins, self.kind_obj))
+        return list(_points(self.axes, self.fixed, self.settings, self.origins, self.kind_obj, self.fidelity))
 
     def advisories(self) -> list[str]:
         """The kind's warnings for this grid (``path: message``, each once): points that run but lie
@@ -113,7 +113,8 @@ class SweepConfig:
 
     def resolved(self) -> dict[str, Any]:
         """The configuration with every helper expanded and every default filled in, as a
-        TOML-writable dict (the store keeps one per sweep for provenance)."""
+        TOML-writable dict (the store keeps one per sweep for provenance). Settings the
+        fidelity preset chose are left to the ``fidelity`` key."""
         kind = self.kind_obj
         setting_names = {p.name for p in kind.resolved_settings()}
         out: dict[str, Any] = {"kind": self.kind, "name": self.name, "model_version": self.model_version}
@@ -127,7 +128,10 @@ class SweepConfig:
         groups = sorted({a.group for a in self.axes if a.group is not None})
         if groups:
             out["zip"] = [{a.name: list(a.values) for a in self.axes if a.group == g} for g in groups]
-        out["settings"] = dict(self.settings)
+        # the preset's own choices are implied by ``fidelity`` (and may depend on the scene:
+        # fidelity.SCENE_RULES), so a saved config reruns exactly the same runs
+        out["settings"] = {k: v for k, v in self.settings.items()
+                           if not (self.fidelity is not None and self.origins.get(k, "").startswith("fidelity"))}
         if self.store is not None:
             out["store"] = {"path": self.store}
         return out
@@ -150,8 +154,9 @@ def _factors(axes: Sequence[Axis]) -> list[list[dict[str, tuple[Any, str]]]]:
     return factors
 
 
-def _points(axes, fixed, settings, origins, kind: Kind):
+def _points(axes, fixed, settings, origins, kind: Kind, level: str | None = None):
     setting_names = {p.name for p in kind.resolved_settings()}
+    chosen_by_preset = f"fidelity {level!r}"
     param_order = [p.name for p in kind.params]
     for combo in itertools.product(*_factors(axes)):
         params: dict[str, Any] = {}
@@ -165,6 +170,11 @@ def _points(axes, fixed, settings, origins, kind: Kind):
             if name not in setting_names:
                 params.setdefault(name, value)
         params = {n: params[n] for n in param_order if n in params}
+        if level is not None:   # the preset's scene rules, for the settings the preset chose
+            for name, value in _fidelity.scene(kind.name, level, params).items():
+                if origin.get(name) == chosen_by_preset:
+                    sets[name] = value
+                    origin[name] = f"fidelity {level!r} at this scene"
         yield Point(params, sets, origin)
 
 
@@ -385,7 +395,7 @@ def parse_config(data: Mapping[str, Any], *, source: str | None = None) -> Sweep
     if kind.validate is not None:
         reported: dict[str, None] = {}
         try:
-            for pt in _points(cfg.axes, cfg.fixed, cfg.settings, cfg.origins, kind):
+            for pt in _points(cfg.axes, cfg.fixed, cfg.settings, cfg.origins, kind, cfg.fidelity):
                 for name_, msg in kind.validate(pt.params, pt.settings) or ():
                     reported.setdefault(f"{pt.origin.get(name_, name_)}: {msg}", None)
         except ImportError as exc:

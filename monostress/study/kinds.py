@@ -390,7 +390,7 @@ def _sd_validate(params: Mapping[str, Any], settings: Mapping[str, Any]):
 
 def _sd_advise(params: Mapping[str, Any], settings: Mapping[str, Any]):
     from ..sd import simulate as sim
-    yield from sim.advisories(params["c"], params["nu"], settings.get("dt"))
+    yield from sim.advisories(params["c"], params["nu"], settings.get("dt"), settings.get("contact", "exact"))
 
 
 def _sd_tables():

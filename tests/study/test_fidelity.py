@@ -22,7 +22,7 @@ from monostress.study import (
     read_runs,
 )
 
-SD_BASE = {"kind": "sd", "axes": {"c": 0.3, "zeta": 1e-3, "nu": 0.0, "n": 4, "strain": 0.2},
+SD_BASE = {"kind": "sd", "axes": {"c": 0.4, "zeta": 1e-3, "nu": 0.0, "n": 4, "strain": 0.2},
            "settings": {"discard": 0.0, "block": 0.05}}
 
 
@@ -51,6 +51,27 @@ def test_config_preset_then_explicit_settings_then_axes():
     assert again.fidelity == "fast" and [s.run_id for s in expand(again)] == [s.run_id for s in expand(cfg)]
 
 
+def test_scene_rules_apply_to_the_settings_the_preset_chose():
+    """fast takes dt = 0.08 at c <= FAST_WIDE_STEP_C (fidelity.SCENE_RULES) and 0.04 above; a dt
+    given in [settings] or swept wins; a saved config reruns the same runs."""
+    lo = fidelity.FAST_WIDE_STEP_C
+    cfg = parse_config({**SD_BASE, "fidelity": "fast", "axes": {**SD_BASE["axes"], "c": [0.1, lo, 0.4]}})
+    pts = cfg.points()
+    assert [p.settings["dt"] for p in pts] == [0.08, 0.08, 0.04]
+    assert pts[0].origin["dt"] == "fidelity 'fast' at this scene" and pts[2].origin["dt"] == "fidelity 'fast'"
+    again = parse_config(cfg.resolved())
+    assert [s.run_id for s in expand(again)] == [s.run_id for s in expand(cfg)]
+    given = parse_config({**SD_BASE, "fidelity": "fast", "axes": {**SD_BASE["axes"], "c": 0.1},
+                          "settings": {**SD_BASE["settings"], "dt": 0.02}})
+    assert given.points()[0].settings["dt"] == 0.02
+    swept = parse_config({**SD_BASE, "fidelity": "fast", "axes": {**SD_BASE["axes"], "c": 0.1, "dt": [0.01, 0.02]}})
+    assert [p.settings["dt"] for p in swept.points()] == [0.01, 0.02]
+    assert parse_config({**SD_BASE, "axes": {**SD_BASE["axes"], "c": 0.1}}).points()[0].settings["dt"] == 0.01
+    assert fidelity.resolve("sd", "fast", {}, {"c": 0.1})["dt"] == 0.08
+    assert fidelity.resolve("sd", "fast", {"dt": 0.03}, {"c": 0.1})["dt"] == 0.03
+    assert fidelity.resolve("sd", "fast", {})["dt"] == 0.04
+
+
 def test_paper_preset_is_the_same_run_as_no_preset():
     a = expand(parse_config({**SD_BASE, "fidelity": "paper"}))
     b = expand(parse_config(SD_BASE))
@@ -68,7 +89,7 @@ def test_bad_preset_is_a_config_error_naming_the_key():
 
 def test_sweep_records_the_preset_with_each_run(tmp_path):
     cfg = tmp_path / "f.toml"
-    cfg.write_text('kind = "sd"\nfidelity = "fast"\n[axes]\nc = 0.3\nzeta = 1e-3\nnu = 0.0\nn = 4\n'
+    cfg.write_text('kind = "sd"\nfidelity = "fast"\n[axes]\nc = 0.4\nzeta = 1e-3\nnu = 0.0\nn = 4\n'
                    'strain = 0.4\n[settings]\ndiscard = 0.0\nblock = 0.08\n')
     store = tmp_path / "st"
     r = CliRunner().invoke(monostress, ["sweep", str(cfg), "--store", str(store), "-j", "1", "--no-progress"])
@@ -89,7 +110,7 @@ def test_bad_preset_in_a_sweep_exits_2_and_writes_nothing(cli, tmp_path):
 
 def test_simulate_fidelity_is_applied_recorded_and_overridable(tmp_path):
     store = str(tmp_path / "st")
-    base = ["simulate", "--c", "0.3", "--zeta", "1e-3", "--n", "4", "--strain", "0.4", "--discard", "0",
+    base = ["simulate", "--c", "0.4", "--zeta", "1e-3", "--n", "4", "--strain", "0.4", "--discard", "0",
             "--block", "0.1", "--no-progress", "--store", store, "--format", "json"]
     out = json.loads(CliRunner().invoke(monostress, [*base, "--fidelity", "fast"], catch_exceptions=False).output)
     assert out["fidelity"] == "fast" and out["dt"] == 0.04 and out["far_field_every"] == 1 and out["steps"] == 10
@@ -97,6 +118,9 @@ def test_simulate_fidelity_is_applied_recorded_and_overridable(tmp_path):
     over = json.loads(CliRunner().invoke(monostress, [*base, "--fidelity", "fast", "--far-field-every", "0"],
                                          catch_exceptions=False).output)
     assert over["far_field_every"] == 0 and over["dt"] == 0.04 and over["run_id"] != out["run_id"]
+    wide = json.loads(CliRunner().invoke(monostress, [*base[:2], "0.2", *base[3:], "--fidelity", "fast"],
+                                         catch_exceptions=False).output)
+    assert wide["dt"] == 0.08 and wide["steps"] == 5                 # the preset's scene rule
     df = RunStore(store).read_runs("sd")
     assert set(df["prov.fidelity"]) == {"fast"}
     bad = CliRunner().invoke(monostress, [*base, "--fidelity", "quick"])
