@@ -44,7 +44,7 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
 }
 
 #: The largest area fraction at which the fast preset takes its wider step (SCENE_RULES).
-FAST_WIDE_STEP_C = 0.3
+FAST_WIDE_STEP_C = 0.2
 
 #: kind -> level -> [(predicate on the run's parameters, settings)]: a preset's settings that
 #: depend on the scene. Applied in order after the preset, only to settings the preset (not the

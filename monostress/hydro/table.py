@@ -144,13 +144,14 @@ def get_table(spec: TableSpec = TableSpec()) -> HydroTable:
 # --------------------------------------------------------------------------------------------
 @numba.njit(cache=True, fastmath=False)
 def eval_point(gap, coef, u0, inv_du, pole, far, s_max, out, tk):
-    """All functions at one gap into ``out`` (length = number of functions); ``tk`` is a
-    scratch array of length degree + 1 (allocated once by the caller).
+    """The first ``len(out)`` functions (all of them for an ``out`` as long as the table has
+    functions) at one gap into ``out``; ``tk`` is a scratch array of length degree + 1
+    (allocated once by the caller).
 
     Gaps below the table's first panel are clamped to it (the Python wrapper evaluates those
     directly); callers in compiled code keep gaps above ``gap_min``.
     """
-    nf = coef.shape[1]
+    nf = out.shape[0]
     s = 2.0 + gap
     if s > s_max:
         t = 2.0 / s

@@ -126,19 +126,22 @@ def lag(ct: Contacts, base: Contacts) -> np.ndarray:
     separation is nearest (two images of one pair are a lattice vector, at least L, apart; a
     match must be closer than 1) -- and the stage's own gap for the others."""
     gap = ct.gap.copy()
-    if len(ct) == 0 or len(base) == 0:
-        return gap
-    where: dict[tuple[int, int], list[int]] = {}
-    for k, key in enumerate(zip(base.i.tolist(), base.j.tolist())):
-        where.setdefault(key, []).append(k)
-    for k, key in enumerate(zip(ct.i.tolist(), ct.j.tolist())):
-        cand = where.get(key)
-        if cand:
-            d = [float(np.sum((base.r[m] - ct.r[k]) ** 2)) for m in cand]
-            best = int(np.argmin(d))
-            if d[best] < 1.0:
-                gap[k] = base.gap[cand[best]]
+    if len(ct) and len(base):
+        _lag_gaps(ct.i, ct.j, ct.r, base.i, base.j, base.r, base.gap, gap)
     return gap
+
+
+@numba.njit(cache=True)
+def _lag_gaps(ci, cj, cr, bi, bj, br, bgap, gap):
+    for k in range(ci.shape[0]):
+        best, dmin = -1, 1.0
+        for m in range(bi.shape[0]):
+            if bi[m] == ci[k] and bj[m] == cj[k]:
+                d = (br[m, 0] - cr[k, 0]) ** 2 + (br[m, 1] - cr[k, 1]) ** 2
+                if d < dmin:
+                    best, dmin = m, d
+        if best >= 0:
+            gap[k] = bgap[best]
 
 
 def jacobian(ct: Contacts, nsph: int, tangential: bool) -> np.ndarray:

@@ -113,7 +113,7 @@ def _r2b_x(sc, out):
 
 
 @numba.njit(cache=True)
-def _free_block_x(s, out, o, q, sign):
+def _free_block_x(s, out, o, q, sign, blk):
     """Free-space pair mobility block for r = x_alpha - x_beta = sign * s * x-hat into
     ``out[o:o+6, q:q+6]`` (rows U_x, U_y, Om_z, -E:e1..3; columns F_x, F_y, T_z, S:e1..3).
 
@@ -126,7 +126,9 @@ def _free_block_x(s, out, o, q, sign):
     s3 = s2 * s
     s4 = s2 * s2
     s5 = s4 * s
-    blk = np.zeros((6, 6))
+    for i in range(6):
+        for j in range(6):
+            blk[i, j] = 0.0
     blk[0, 0] = c8 * (2.0 / s - 4.0 / (3.0 * s3))
     blk[1, 1] = c8 * (1.0 / s + 2.0 / (3.0 * s3))
     blk[1, 2] = c8 / s2
@@ -158,8 +160,11 @@ def _free_block_x(s, out, o, q, sign):
 
 
 @numba.njit(cache=True)
-def _m2b_x(s, out):
-    """Two-sphere free-space in-plane grand mobility M2B,inf at d = x-hat (12 x 12)."""
+def _m2b_x(s, out, blk=None):
+    """Two-sphere free-space in-plane grand mobility M2B,inf at d = x-hat (12 x 12); ``blk``: a
+    6 x 6 scratch array (allocated if not given)."""
+    if blk is None:
+        blk = np.empty((6, 6))
     for i in range(12):
         for j in range(12):
             out[i, j] = 0.0
@@ -169,8 +174,8 @@ def _m2b_x(s, out):
     for k in range(3, 6):
         out[k, k] = 3.0 / (20.0 * PI)
         out[6 + k, 6 + k] = out[k, k]
-    _free_block_x(s, out, 0, 6, -1.0)  # (1, 2): r = x_1 - x_2 = -s x-hat
-    _free_block_x(s, out, 6, 0, 1.0)   # (2, 1): r = +s x-hat
+    _free_block_x(s, out, 0, 6, -1.0, blk)  # (1, 2): r = x_1 - x_2 = -s x-hat
+    _free_block_x(s, out, 6, 0, 1.0, blk)   # (2, 1): r = +s x-hat
 
 
 @numba.njit(cache=True)
@@ -210,19 +215,17 @@ def _invert(a, out, work):
 
 
 @numba.njit(cache=True)
-def _rotate(rx, cs, sn, out):
+def _rotate(rx, cs, sn, out, kps, qas, qbs, tmp):
     """out = Q rx Q^T, Q = blockdiag per particle of R(theta) on (0, 1), 1, R(2 theta) on (3, 4), 1.
 
     Q is sparse (rows 0, 1, 3, 4 of each particle mix two components, rows 2, 5 are identity),
-    so each product costs two multiplications per entry.
+    so each product costs two multiplications per entry. kps (12, int), qas, qbs (12), tmp
+    (12 x 12): scratch arrays of the caller.
     """
     c2 = cs * cs - sn * sn
     s2 = 2.0 * cs * sn
     # partner[k]: the other component in k's 2 x 2 rotation block (-1: none); (qa, qb): Q[k, k],
     # Q[k, partner]
-    kps = np.empty(12, np.int64)
-    qas = np.empty(12)
-    qbs = np.empty(12)
     for k in range(12):
         loc = k % 6
         if loc == 0:
@@ -235,7 +238,6 @@ def _rotate(rx, cs, sn, out):
             kps[k], qas[k], qbs[k] = k - 1, c2, s2
         else:
             kps[k], qas[k], qbs[k] = -1, 1.0, 0.0
-    tmp = np.empty((12, 12))
     for k in range(12):
         kp, qa, qb = kps[k], qas[k], qbs[k]
         for j in range(12):
@@ -276,9 +278,13 @@ def _pair_kernel(gaps, cs, sn, mode, coef, u0, inv_du, pole, far, s_max, out):
     gaps (P,) = s - 2 (> 0), (cs, sn) the direction of r = x_2 - x_1; the table arrays are
     those of monostress.hydro.get_table().arrays (the first 22 outputs are SCALARS).
     """
-    nf = coef.shape[1]
-    vals = np.empty(nf)
+    vals = np.empty(22)            # only the 22 resistance scalars are evaluated
     tk = np.empty(coef.shape[2])
+    blk = np.empty((6, 6))
+    kps = np.empty(12, np.int64)
+    qas = np.empty(12)
+    qbs = np.empty(12)
+    tmp = np.empty((12, 12))
     rx = np.empty((12, 12))
     r2 = np.empty((12, 12))
     mob = np.empty((12, 12))
@@ -289,9 +295,9 @@ def _pair_kernel(gaps, cs, sn, mode, coef, u0, inv_du, pole, far, s_max, out):
     for p in range(gaps.size):
         if mode != 1:
             eval_point(gaps[p], coef, u0, inv_du, pole, far, s_max, vals, tk)
-            _r2b_x(vals[:22], r2)
+            _r2b_x(vals, r2)
         if mode != 0:
-            _m2b_x(2.0 + gaps[p], mob)
+            _m2b_x(2.0 + gaps[p], mob, blk)
             _invert_split(mob, minv, sub, subinv, work)
         for i in range(12):
             for j in range(12):
@@ -301,7 +307,7 @@ def _pair_kernel(gaps, cs, sn, mode, coef, u0, inv_du, pole, far, s_max, out):
                     rx[i, j] = minv[i, j]
                 else:
                     rx[i, j] = r2[i, j] - minv[i, j]
-        _rotate(rx, cs[p], sn[p], out[p])
+        _rotate(rx, cs[p], sn[p], out[p], kps, qas, qbs, tmp)
 
 
 @numba.njit(cache=True)
