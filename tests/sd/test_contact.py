@@ -211,3 +211,24 @@ def test_pgs_reports_nonconvergence():
     u0[:p] = -np.abs(u0[:p])
     q = np.zeros(2 * p)
     assert ct._pgs(d, u0, np.zeros(p), np.full(p, math.inf), True, 1e-13, 2000, q) == -2000
+
+
+@pytest.mark.parametrize("gamma", [0.0, 0.37, -0.49])
+def test_candidates_among_the_lubrication_pairs_are_the_direct_search(gamma):
+    """The contact candidates filtered from the lubrication pair list (what a run does) are the
+    pairs, in the order and with the separations, of a search with the contact reach itself,
+    across the Lees-Edwards boundary and in a cell small enough for several images."""
+    from monostress.sd.cell import random_configuration
+    from monostress.sd.nearfield import find_pairs
+
+    found = 0
+    for n, c, reach in ((25, 0.6, 0.161), (3, 0.5, 0.4), (9, 0.3, 0.05), (25, 0.6, 1.4)):
+        conf = random_configuration(n, c, seed=4, gap=0.01)
+        direct = ct.candidates(conf.pos, conf.L, gamma, reach)
+        among = ct.candidates_among(find_pairs(conf.pos, conf.L, gamma, 4.0), reach)
+        found += len(direct)
+        assert len(among) == len(direct)
+        for a, b in zip((direct.i, direct.j, direct.r, direct.n, direct.gap),
+                        (among.i, among.j, among.r, among.n, among.gap)):
+            np.testing.assert_array_equal(a, b)
+    assert found > 20
