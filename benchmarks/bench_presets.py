@@ -34,7 +34,7 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_
 import numpy as np  # noqa: E402
 
 from monostress import dilute  # noqa: E402
-from monostress.fidelity import ACCURACY, LEVELS, preset  # noqa: E402
+from monostress.fidelity import ACCURACY, LEVELS, preset, resolve  # noqa: E402
 from monostress.figures.tradeoff import DILUTE_REFERENCE, REFERENCE, det_error  # noqa: E402
 from monostress.sd import simulate as sim  # noqa: E402
 
@@ -54,7 +54,7 @@ def bench_sd(strain):
     rows = []
     for c, nu in SCENES:
         ref, _ = _sd(c, nu, REFERENCE, min(strain, 1.5))
-        res = {level: _sd(c, nu, preset("sd", level), strain) for level in LEVELS}
+        res = {level: _sd(c, nu, resolve("sd", level, {}, {"c": c, "nu": nu}), strain) for level in LEVELS}
         for level, (out, cost) in res.items():
             rows.append({"c": c, "nu": nu, "preset": level, "cost": cost, "ratio": cost / res["paper"][1],
                          "eta": det_error(out.series, ref.series, "eta"),
