@@ -8,7 +8,8 @@ For every point (c, zeta, nu, n) present in both stores: the pooled block means 
 its standard error sqrt(sem_A^2 + sem_B^2) (the seeds of A and B are independent samples, so
 this is a two-sample z score); then the total stepping cost of the common points in each store
 and its ratio: the CPU time (sum of result.cpu_s) when every run of both stores has it, the wall
-time (result.wall_s) otherwise (runs stored before cpu_s existed; meaningless under contention). ``--csv PATH`` also writes the table.
+time (result.wall_s) otherwise (runs stored before cpu_s existed; meaningless under contention).
+``--csv PATH`` also writes the table.
 """
 
 from __future__ import annotations

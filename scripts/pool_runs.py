@@ -47,7 +47,8 @@ def pool(store: str, by: list[str]) -> pd.DataFrame:
         cpu = good["result.cpu_s"] if "result.cpu_s" in good else pd.Series(math.nan, index=good.index)
         wall = cpu.isna()
         cost = cpu.where(~wall, good["result.wall_s"]) / good["param.strain"]
-        row.update(ok=len(good), failed=len(g) - len(good), cost_s_per_strain=float(cost.mean()) if len(good) else math.nan,
+        row.update(ok=len(good), failed=len(g) - len(good),
+                   cost_s_per_strain=float(cost.mean()) if len(good) else math.nan,
                    cost_clock="wall*" if wall.any() else "cpu", substeps=float(good["result.substeps"].mean()))
         rows.append(row)
     return pd.DataFrame(rows)

@@ -46,8 +46,9 @@ Methods (``CONTACT_METHODS``):
   step it closes in and, with it, a Coulomb bound nu lambda > 0 that lets it stick before it
   touches: an O(dt) excess of sticking, +15 % in eta at c = 0.6, nu = 10 with dt = 0.04
   (+4.9 % at 0.02, +1.4 % at 0.01) when only (1) is lagged; with (2) as well the same run is
-  within its statistical error of ``paper`` (docs/tradeoffs.md section 6). At the first stage of
-  a step without approaching pairs it is ``exact``; the two agree as h -> 0.
+  within its statistical error of ``paper`` (docs/tradeoffs.md section 6). At the first stage
+  it differs from ``exact`` only by the friction withheld from pairs not yet touching; the two
+  agree as h -> 0.
 """
 
 from __future__ import annotations

@@ -34,7 +34,8 @@ import pandas as pd
 
 from ..errors import InputError, OverlapError
 from .cell import C_MAX, box_side, mean_cluster_size, random_configuration, reset_strain
-from .contact import COMPLEMENTARITY, CONTACT_METHODS, TOUCH, candidates, candidates_among, lag, push_apart, solve_contacts
+from .contact import (COMPLEMENTARITY, CONTACT_METHODS, TOUCH, candidates, candidates_among, lag, push_apart,
+                      solve_contacts)
 from .farfield import ewald_setup
 from .integrate import State, rk4_step
 from .nearfield import DEFAULT_CUTOFF
