@@ -20,7 +20,7 @@ import sys
 
 import pandas as pd
 
-from monostress.figures.sd import pooled_points
+from monostress.figures.sd import pooled_points, stepping_seconds
 from monostress.study import RunStore
 
 POINT = ["c", "zeta", "nu", "n"]
@@ -37,8 +37,9 @@ def compare(a: str, b: str, where=()) -> tuple[pd.DataFrame, float, float, str]:
     for store, col in ((a, "run_ids_a"), (b, "run_ids_b")):
         runs = RunStore(store).read_runs("sd", status="ok").set_index("prov.run_id")
         picked.append(runs.loc[sorted({i for s in m[col] for i in s.split(";")})])
-    cpu = all("result.cpu_s" in p and p["result.cpu_s"].notna().all() for p in picked)
-    cost = [float(p["result.cpu_s" if cpu else "result.wall_s"].sum()) for p in picked]
+    seconds = [stepping_seconds(p) for p in picked]
+    cpu = all(all_cpu for _, all_cpu in seconds)
+    cost = [float((t if cpu else p["result.wall_s"]).sum()) for (t, _), p in zip(seconds, picked)]
     cols = ["quantity", *POINT, "value_a", "sem_a", "value_b", "sem_b", "diff", "se", "z"]
     table = m[cols].sort_values(["quantity", "nu", "zeta", "c"]).reset_index(drop=True)
     return table, cost[0], cost[1], "CPU" if cpu else "wall"

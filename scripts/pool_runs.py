@@ -16,9 +16,9 @@ import argparse
 import math
 import sys
 
-import numpy as np
 import pandas as pd
 
+from monostress.figures.sd import pooled, stepping_seconds
 from monostress.study import RunStore
 
 
@@ -40,16 +40,11 @@ def pool(store: str, by: list[str]) -> pd.DataFrame:
         b = blocks[blocks["prov.run_id"].isin(good["prov.run_id"])]
         row = dict(zip(by, key))
         for q in ("eta", "n1"):
-            x = b[q].to_numpy(float)
-            x = x[np.isfinite(x)]
-            row[q] = float(x.mean()) if len(x) else math.nan
-            row[f"{q}_se"] = float(x.std(ddof=1) / math.sqrt(len(x))) if len(x) > 1 else math.nan
-        cpu = good["result.cpu_s"] if "result.cpu_s" in good else pd.Series(math.nan, index=good.index)
-        wall = cpu.isna()
-        cost = cpu.where(~wall, good["result.wall_s"]) / good["param.strain"]
+            row[q], _, row[f"{q}_se"], _ = pooled(b[q])
+        seconds, all_cpu = stepping_seconds(good) if len(good) else (pd.Series(dtype=float), True)
         row.update(ok=len(good), failed=len(g) - len(good),
-                   cost_s_per_strain=float(cost.mean()) if len(good) else math.nan,
-                   cost_clock="wall*" if wall.any() else "cpu", substeps=float(good["result.substeps"].mean()))
+                   cost_s_per_strain=float((seconds / good["param.strain"]).mean()) if len(good) else math.nan,
+                   cost_clock="cpu" if all_cpu else "wall*", substeps=float(good["result.substeps"].mean()))
         rows.append(row)
     return pd.DataFrame(rows)
 

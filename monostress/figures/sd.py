@@ -115,6 +115,27 @@ def _check_consistent(df: pd.DataFrame) -> None:
                          f"{names}; choose with --where NAME=VALUE or --sweep NAME")
 
 
+def pooled(values) -> tuple[float, float, float, int]:
+    """(mean, std, sem, count) of the finite ``values`` (block means pooled over runs); std and
+    sem are nan for fewer than two values, the mean for none."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    count = len(x)
+    mean = float(x.mean()) if count else math.nan
+    std = float(x.std(ddof=1)) if count >= 2 else math.nan
+    return mean, std, std / math.sqrt(count) if count >= 2 else math.nan, count
+
+
+def stepping_seconds(runs: pd.DataFrame) -> tuple[pd.Series, bool]:
+    """CPU seconds of each run's stepping (``result.cpu_s``; ``result.wall_s``, the stepping's
+    wall time, for runs stored before cpu_s was recorded) and whether every value is CPU time."""
+    wall = runs["result.wall_s"].astype(float)
+    if "result.cpu_s" not in runs:
+        return wall, False
+    cpu = runs["result.cpu_s"].astype(float)
+    return cpu.where(cpu.notna(), wall), bool(cpu.notna().all())
+
+
 def pool_blocks(runs: pd.DataFrame, blocks: pd.DataFrame,
                 quantities: Sequence[str] = QUANTITIES) -> pd.DataFrame:
     """Pool the block means of ``blocks`` (a ``read_table('sd', 'blocks')`` frame) over the runs
@@ -126,14 +147,10 @@ def pool_blocks(runs: pd.DataFrame, blocks: pd.DataFrame,
         b = blocks[blocks["prov.run_id"].isin(ids)]
         seeds = sorted(int(s) for s in g["param.seed"])
         for q in quantities:
-            x = b[q].to_numpy(dtype=float) if q in b.columns else np.zeros(0)
-            x = x[np.isfinite(x)]
-            count = len(x)
-            value = float(x.mean()) if count else math.nan
-            std = float(x.std(ddof=1)) if count >= 2 else math.nan
+            value, std, sem, count = pooled(b[q] if q in b.columns else ())
             rows.append({
                 "quantity": q, "c": float(key[0]), "zeta": float(key[1]), "nu": float(key[2]), "n": int(key[3]),
-                "value": value, "std": std, "sem": std / math.sqrt(count) if count >= 2 else math.nan,
+                "value": value, "std": std, "sem": sem,
                 "count": count, "seeds": len(seeds), "seed_list": ";".join(map(str, seeds)),
                 "strain": float(g["param.strain"].iloc[0]),
                 "model_version": str(g["prov.model_version"].iloc[0]), "run_ids": ";".join(ids),

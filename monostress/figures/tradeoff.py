@@ -57,6 +57,7 @@ from ..errors import InputError
 from ..fidelity import PRESETS
 from ..study.store import RunStore
 from .common import filter_runs, new_figure, write_outputs
+from .sd import stepping_seconds
 
 DEFAULT_STORE = "results/tradeoff"
 HINT = ("run `monostress sweep configs/tradeoff.toml` and `monostress sweep configs/tradeoff_dilute.toml` "
@@ -165,6 +166,7 @@ def _paired_bias(bx: pd.DataFrame, br: pd.DataFrame, q: str) -> tuple[float, flo
 def sd_tradeoff(store: RunStore, *, where: Sequence[str] = (), sweep: str | None = None) -> pd.DataFrame:
     """One row per sd run of the trade-off study (columns :data:`SD_COLUMNS`)."""
     runs = filter_runs(store, "sd", where=where, sweep=sweep, hint=HINT).reset_index(drop=True)
+    runs["_cost"] = stepping_seconds(runs)[0]
     defaults = _sd_defaults()
     ids = list(runs["prov.run_id"])
     blocks = store.read_table("sd", "blocks", ids)
@@ -197,11 +199,11 @@ def sd_tradeoff(store: RunStore, *, where: Sequence[str] = (), sweep: str | None
         ref = reference_of(x)
         paired = x["group"] not in ("N", "strain")
         paper = next((y for y in info if y["scene"] == x["scene"] and y["group"] == "paper"), None)
-        cost = _stepping_cost(r) / x["strain"]
+        cost = float(r["_cost"]) / x["strain"]
         out = {"c": x["scene"][0], "zeta": x["scene"][1], "nu": x["scene"][2], "seed": int(x["scene"][3]),
                "n": x["n"], "strain": x["strain"], "group": x["group"], "label": x["label"],
                "cost_s_per_strain": cost,
-               "cost_ratio": cost / (_stepping_cost(paper["row"]) / paper["strain"]) if paper else math.nan,
+               "cost_ratio": cost / (float(paper["row"]["_cost"]) / paper["strain"]) if paper else math.nan,
                "eta": float(r["result.eta"]), "eta_err": float(r["result.eta_err"]),
                "n1": float(r["result.n1"]), "n1_err": float(r["result.n1_err"]),
                "paired": paired, "run_id": r["prov.run_id"],
@@ -225,16 +227,10 @@ def sd_tradeoff(store: RunStore, *, where: Sequence[str] = (), sweep: str | None
     return df.sort_values(["c", "nu", "group", "n", "cost_s_per_strain"], kind="stable").reset_index(drop=True)
 
 
-def _stepping_cost(row) -> float:
-    """CPU seconds of a run's stepping: ``result.cpu_s``, or ``result.wall_s`` for runs stored
-    before it was recorded."""
-    cpu = float(row.get("result.cpu_s", math.nan))
-    return cpu if math.isfinite(cpu) else float(row["result.wall_s"])
-
-
 def run_length_table(store: RunStore, min_strain: float = 100.0, discard: float = 20.0) -> pd.DataFrame:
     """Standard error against run length L (four blocks of L/4) from the long sd runs."""
     runs = filter_runs(store, "sd", hint=HINT)
+    runs["_cost"] = stepping_seconds(runs)[0]
     long = runs[(runs["param.strain"] >= min_strain)]
     rows = []
     if not len(long):
@@ -244,7 +240,7 @@ def run_length_table(store: RunStore, min_strain: float = 100.0, discard: float 
     for _, r in long.iterrows():
         s = series[series["prov.run_id"] == r["prov.run_id"]].sort_values("strain")
         s = s[s["strain"] >= discard]
-        per_strain = _stepping_cost(r) / float(r["param.strain"])
+        per_strain = float(r["_cost"]) / float(r["param.strain"])
         span = float(r["param.strain"]) - discard
         for L in RUN_LENGTHS:
             b = L / 4.0
