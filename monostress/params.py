@@ -71,7 +71,10 @@ class Param:
     ``lo``/``hi`` bound the value (``None``: unbounded); ``lo_open``/``hi_open`` say whether the
     end itself is excluded. ``math.inf`` is allowed only for a float whose ``hi`` is ``math.inf``
     with a closed end (e.g. the friction coefficient, ``0 <= nu <= inf``). ``choices`` lists the
-    values a string may take; ``unit`` is shown in help.
+    values a string may take; ``unit`` is shown in help. ``in_id_at_default = False`` leaves the
+    setting out of a run's identity while it has its default value: a setting added after runs
+    were stored, whose default reproduces those runs exactly, so that their run ids stay valid
+    (``monostress.study.plan.identity_settings``).
     """
 
     name: str
@@ -84,6 +87,7 @@ class Param:
     help: str = ""
     choices: tuple = ()
     unit: str = ""
+    in_id_at_default: bool = True
 
     def __post_init__(self) -> None:
         if self.type not in TYPES:

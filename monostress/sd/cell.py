@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from ..errors import InputError
@@ -110,6 +111,48 @@ class Configuration:
         return self.n * math.pi / self.L ** 2
 
 
+def mc_sweep_python(pos, order, moves, step, L, dmin) -> int:
+    """One hard-disc Monte Carlo sweep in plain numpy (the twin of the compiled ``_mc_sweep``):
+    sphere ``order[q]`` tries the move ``step * moves[q]`` and takes it if every minimum-image
+    centre distance stays >= ``dmin``. Moves ``pos`` in place; returns the moves accepted."""
+    accepted = 0
+    for q, k in enumerate(order):
+        trial = pos[k] + step * moves[q]
+        d = minimum_image(pos - trial, L, 0.0)
+        d[k] = L  # itself
+        if np.min(np.hypot(d[:, 0], d[:, 1])) >= dmin:
+            pos[k] = trial
+            accepted += 1
+    return accepted
+
+
+@numba.njit(cache=True)
+def _mc_sweep(pos, order, moves, step, L, dmin):
+    # mc_sweep_python, the same arithmetic (lattice.minimum_image at gamma = 0) pair by pair
+    accepted = 0
+    n = pos.shape[0]
+    for q in range(order.shape[0]):
+        k = order[q]
+        tx = pos[k, 0] + step * moves[q, 0]
+        ty = pos[k, 1] + step * moves[q, 1]
+        ok = True
+        for m in range(n):
+            if m == k:
+                continue
+            dy = pos[m, 1] - ty
+            dy -= np.floor(dy / L + 0.5) * L
+            dx = pos[m, 0] - tx
+            dx -= np.floor(dx / L + 0.5) * L
+            if np.hypot(dx, dy) < dmin:
+                ok = False
+                break
+        if ok:
+            pos[k, 0] = tx
+            pos[k, 1] = ty
+            accepted += 1
+    return accepted
+
+
 def random_configuration(n: int, c: float, seed: int, gap: float = 0.05, sweeps: int = 200) -> Configuration:
     """A random non-overlapping configuration (every surface gap >= ``gap``), reproducible from
     ``seed``: start from a square lattice (which holds any c < pi/4 with gaps
@@ -128,14 +171,9 @@ def random_configuration(n: int, c: float, seed: int, gap: float = 0.05, sweeps:
     step = 0.5 * (spacing - 2.0 - gap) + 0.05
     dmin = 2.0 + gap
     for _ in range(sweeps):
-        accepted = 0
-        for k in rng.permutation(n):
-            trial = pos[k] + step * rng.uniform(-1.0, 1.0, 2)
-            d = minimum_image(pos - trial, L, 0.0)
-            d[k] = L  # itself
-            if np.min(np.hypot(d[:, 0], d[:, 1])) >= dmin:
-                pos[k] = trial
-                accepted += 1
+        order = rng.permutation(n)
+        moves = rng.uniform(-1.0, 1.0, (n, 2))   # the same numbers as one draw of 2 per move
+        accepted = _mc_sweep(pos, order, moves, step, L, dmin)
         rate = accepted / n
         step *= 1.1 if rate > 0.5 else 0.9
         step = min(step, 0.5 * L)

@@ -2,7 +2,8 @@
 checkpoint sink, :class:`~monostress.runcontext.CheckpointSink`).
 
 A checkpoint is taken at a step boundary. It holds the configuration (centres, strain, time),
-the model's step counter (which decides when a reused far field is rebuilt), the per-step
+the model's step counter (which decides when a reused far field is rebuilt), the iterative
+solver's warm start (so that a resumed run takes the same iterations, bit for bit), the per-step
 observables so far, the saved series rows and the run's :class:`Counters`, each counter under
 its own name. Its ``signature`` names the model version, this format and everything that
 determines the run; a checkpoint with another signature belongs to another run (or an older
@@ -19,7 +20,7 @@ from .integrate import State
 from .spec import STEP_COLUMNS
 
 #: Part of every signature: bump when the arrays change meaning.
-FORMAT = 5
+FORMAT = 6
 #: The columns of a saved series row.
 SERIES_COLUMNS = ("step", "strain", "eta", "n1", "n2", "contacts", "min_gap", "cluster")
 
@@ -34,6 +35,9 @@ class Counters:
     substeps: int = 0                # extra steps taken by halving steps whose stages overlapped
     wall_s: float = 0.0              # stepping wall time
     cpu_s: float = 0.0               # stepping CPU time
+    solver_iterations: int = 0       # GMRES iterations of the iterative path, summed
+    solver_solves: int = 0           # its solves
+    solver_iters_max: int = 0        # the most iterations one solve took
 
 
 @dataclass
@@ -47,6 +51,7 @@ class Resume:
     columns: dict
     saved: list
     counters: Counters
+    warm: np.ndarray | None = None   # the iterative solver's warm start (its next shear solve's x0)
 
 
 def pack(signature: str, r: Resume) -> dict[str, np.ndarray]:
@@ -57,6 +62,7 @@ def pack(signature: str, r: Resume) -> dict[str, np.ndarray]:
         "saved": np.array(r.saved, dtype=float).reshape(-1, len(SERIES_COLUMNS)),
         **{f"col_{c}": r.columns[c][:r.k] for c in STEP_COLUMNS},
         **{f"counter_{f.name}": np.array(getattr(r.counters, f.name)) for f in fields(Counters)},
+        "warm": np.zeros(0) if r.warm is None else np.asarray(r.warm, dtype=float),
     }
 
 
@@ -77,6 +83,7 @@ def unpack(arrays, signature: str) -> Resume | None:
                       model_step=int(arrays["model_step"]),
                       columns={c: np.asarray(arrays[f"col_{c}"]) for c in STEP_COLUMNS},
                       saved=[tuple(row) for row in np.asarray(arrays["saved"])],
-                      counters=counters)
+                      counters=counters,
+                      warm=np.array(arrays["warm"], dtype=float) if np.size(arrays["warm"]) else None)
     except (KeyError, ValueError, TypeError):
         return None

@@ -143,14 +143,36 @@ def _lag_gaps(ci, cj, cr, bi, bj, br, bgap, gap):
             gap[k] = bgap[best]
 
 
-def jacobian(ct: Contacts, nsph: int, tangential: bool) -> np.ndarray:
+def jacobian(ct: Contacts, nsph: int, tangential: bool, sparse: bool = False):
     """Rows w (P) then, if ``tangential``, sigma (P) as linear maps of the disturbance velocity
-    v = [U - U_inf (x, y per sphere); Omega - Omega_inf] (3N columns)."""
+    v = [U - U_inf (x, y per sphere); Omega - Omega_inf] (3N columns). ``sparse``: the same
+    matrix as scipy CSR (4 entries per w row, 6 per sigma row; the scalable solvers' form)."""
     p = len(ct)
+    if sparse:
+        return _sparse_jacobian(ct, nsph, tangential)
     jm = np.zeros((2 * p if tangential else p, 3 * nsph))
     if p:
         _fill_jacobian(jm, ct.i, ct.j, ct.n, ct.tau, nsph, tangential)
     return jm
+
+
+def _sparse_jacobian(ct: Contacts, nsph: int, tangential: bool):
+    """:func:`jacobian` as CSR, built by vectorised numpy (the entries of ``_fill_jacobian``)."""
+    import scipy.sparse as sparse
+    p = len(ct)
+    a = np.arange(p)
+    rows = [np.repeat(a, 4)]
+    cols = [np.column_stack([2 * ct.i, 2 * ct.i + 1, 2 * ct.j, 2 * ct.j + 1]).ravel()]
+    vals = [np.column_stack([-ct.n[:, 0], -ct.n[:, 1], ct.n[:, 0], ct.n[:, 1]]).ravel()]
+    if tangential:
+        rows.append(np.repeat(p + a, 6))
+        cols.append(np.column_stack([2 * ct.i, 2 * ct.i + 1, 2 * ct.j, 2 * ct.j + 1,
+                                     2 * nsph + ct.i, 2 * nsph + ct.j]).ravel())
+        vals.append(np.column_stack([-ct.tau[:, 0], -ct.tau[:, 1], ct.tau[:, 0], ct.tau[:, 1],
+                                     -np.ones(p), -np.ones(p)]).ravel())
+    shape = (2 * p if tangential else p, 3 * nsph)
+    return sparse.csr_matrix((np.concatenate(vals) + 0.0, (np.concatenate(rows), np.concatenate(cols))),
+                             shape=shape)
 
 
 @numba.njit(cache=True)
@@ -314,20 +336,24 @@ def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *,
     p = len(ct)
     if p == 0:
         return ContactSolution(ct, np.zeros(0), None, np.zeros(3 * nsph), np.zeros((2, 2)))
-    jm = jacobian(ct, nsph, tangential)
+    scalable = hasattr(system, "near_response")
+    jm = jacobian(ct, nsph, tangential, sparse=scalable)
     u_inf = ambient(ct, gd, tangential)
     rel0 = jm @ system.v_shear + u_inf
     sweeps = 0
     if method in COMPLEMENTARITY:
-        d = jm @ system.response(jm.T)
-        d = 0.5 * (d + d.T)
-        q = np.zeros(jm.shape[0])
         gap = ct.gap if lagged_gap is None else lagged_gap
         b = (gap - zeta) / dt
         nus = np.full(p, float(nu))
         if method == "lagged" and tangential:
             nus[gap > zeta * (1.0 + TOUCH_FRICTION)] = 0.0    # not touching yet: no friction
-        sweeps = _pgs(d, rel0, b, nus, tangential, tol, max_sweeps, q)
+        if scalable:
+            q, sweeps = _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps)
+        else:
+            d = jm @ system.response(jm.T)
+            d = 0.5 * (d + d.T)
+            q = np.zeros(jm.shape[0])
+            sweeps = _pgs(d, rel0, b, nus, tangential, tol, max_sweeps, q)
         lam = q[:p].copy()
         t = -q[p:].copy() if tangential else None
     else:
@@ -349,6 +375,62 @@ def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *,
                     t = _cap(lam, t + ctan * rel[p:], nu)
     f = generalised_force(jm, lam, t)
     return ContactSolution(ct, lam, t, f, dipole(ct, lam, t), sweeps)
+
+
+#: Outer iterations of the splitting (:func:`_splitting`) before a contact solve is counted as
+#: not converged.
+MAX_OUTER = 60
+
+
+def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps):
+    """The complementarity problem of the ``exact`` and ``lagged`` methods on a scalable system
+    (``near_response``: the sparse near-field response K0 f; ``velocities``: the full solve)
+    without the response matrix D = J K J^T (docs/sd_scale.md section 5).
+
+    Active set: only contacts that could carry a force enter the local problems: those that
+    would close their speculative gap under the current forces (w + b < 0). Splitting: with
+    q^k the current forces and u^k = J v(q^k) + u_inf the true contact velocities, the next q
+    solves the local problem u = u^k + D0 (q - q^k) over the active set by block PGS, with
+    D0 = J K0 J^T (K0 = S0^-1: lubrication plus periodic self resistance, which carries the
+    stiffness of touching pairs). A fixed point is the exact problem's solution (there u = u^k
+    holds exactly). Stops when q changes by at most ``tol`` relative (max norm) and no inactive
+    contact violates its constraint; ``-MAX_OUTER`` if not (counted by the run). Returns
+    (q = [lambda; -t], outer iterations)."""
+    p = len(b)
+    m = jm.shape[0]
+    q = np.zeros(m)
+    u = rel0
+    tol = max(tol, 10.0 * getattr(system, "solver_tol", 0.0))   # q is only as good as the solves
+    inset = np.zeros(p, dtype=bool)
+    d0 = rows = None
+    change = scale = math.inf
+    for outer in range(1, MAX_OUTER + 1):
+        slack = -tol * max(1.0, float(np.max(np.abs(u[:p]))))
+        grow = (~inset) & (u[:p] + b < slack)
+        if grow.any():
+            inset |= grow
+            act = np.flatnonzero(inset)
+            rows = np.concatenate([act, p + act]) if tangential else act
+            ja = jm[rows]
+            d0 = ja @ system.near_response(ja.T.toarray())
+            d0 = 0.5 * (d0 + d0.T)
+        elif change <= tol * max(scale, 1e-300):
+            return q, outer - 1
+        if rows is None:            # nothing approaches: no contact force at all
+            return q, 0
+        act = np.flatnonzero(inset)
+        qa = q[rows].copy()
+        sw = _pgs(d0, u[rows] - d0 @ qa, b[act], nus[act], tangential, tol, max_sweeps, qa)
+        if sw < 0:
+            return q, -outer
+        new = np.zeros(m)
+        new[rows] = qa
+        change = float(np.max(np.abs(new - q)))
+        scale = float(np.max(np.abs(new)))
+        q = new
+        v = system.velocities(generalised_force(jm, q[:p], -q[p:] if tangential else None))
+        u = jm @ v + u_inf
+    return q, -MAX_OUTER
 
 
 def push_apart(pos: np.ndarray, box: float, gamma: float, zeta: float, passes: int = 10):

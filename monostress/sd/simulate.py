@@ -43,6 +43,7 @@ from .farfield import ewald_setup
 from .frames import Frame, contact_frame_arrays
 from .integrate import State, rk4_step
 from .solve import System, result
+from .solve_iterative import IterativeSystem
 from .spec import COMPLEMENTARITY, MODEL_VERSION, PARAMS, SETTINGS
 
 __all__ = ["MODEL_VERSION", "PARAMS", "SETTINGS", "Evaluation", "Model", "ModelWarning", "SimOutput",
@@ -89,6 +90,9 @@ class Model:
         self.reach = zeta + 4.0 * settings.dt if settings.contact in COMPLEMENTARITY \
             else zeta * (1.0 + 2.0 * TOUCH)
         self._far = None
+        self.solver = spec.solver_used(n, SETTINGS.as_dict(settings))
+        self.warm = None            # iterative solver: the last shear solve's far-field forces (x0)
+        self.solver_log = SolverCounts()
         self.lagged = settings.contact == "lagged"
         self._h = settings.dt       # length of the (sub)step being taken (lagged contacts)
         self._base = None           # lagged: the candidate contacts at the start of that (sub)step
@@ -109,9 +113,15 @@ class Model:
     def __call__(self, pos: np.ndarray, gamma: float, parts: bool = False) -> Evaluation:
         s = self.s
         g = reset_strain(gamma)
-        setup = ewald_setup(self.box, g, s.ewald_tol) if s.far_field == "ewald" and self._far is None else None
-        system = System(pos, self.box, g, far_field=s.far_field, lub_cutoff=s.lub_cutoff,
-                        tol=s.ewald_tol, setup=setup, shear_rate=self.shear_rate, far=self._far)
+        if self.solver == "iterative":
+            system = IterativeSystem(pos, self.box, g, far_field=s.far_field, lub_cutoff=s.lub_cutoff,
+                                     tol=s.ewald_tol, shear_rate=self.shear_rate, far=self._far, operator="fast",
+                                     solver_tol=s.solver_tol, x0=self.warm)
+            self.warm = system.warm_start
+        else:
+            setup = ewald_setup(self.box, g, s.ewald_tol) if s.far_field == "ewald" and self._far is None else None
+            system = System(pos, self.box, g, far_field=s.far_field, lub_cutoff=s.lub_cutoff,
+                            tol=s.ewald_tol, setup=setup, shear_rate=self.shear_rate, far=self._far)
         if self.far_every:
             self._far = system.far
         # the contact candidates are among the lubricated pairs unless the reach exceeds the cut-off
@@ -125,10 +135,26 @@ class Model:
         sol = solve_contacts(system, ct, self.zeta, self.nu, s.contact, dt=self._h if self.lagged else s.dt,
                              iterations=s.iterations, lagged_gap=lagged_gap)
         res = result(system, pos, self.box, sol.force, sol.dipole, parts=parts)
+        if self.solver == "iterative" and s.far_field == "ewald":
+            self.solver_log.add(system.log.iterations)
         r = system.pairs[2]
         gaps = np.hypot(r[:, 0], r[:, 1]) - 2.0
         return Evaluation(res.u, res.eta, res.n1, res.n2, sol.active,
                           float(gaps.min()) if len(gaps) else math.inf, sol.sweeps, res.omega, sol, res.parts)
+
+
+@dataclass
+class SolverCounts:
+    """GMRES iterations of the iterative path: their sum, the number of solves, the largest."""
+
+    iterations: int = 0
+    solves: int = 0
+    largest: int = 0
+
+    def add(self, iterations) -> None:
+        self.iterations += int(sum(iterations))
+        self.solves += len(iterations)
+        self.largest = max([self.largest, *iterations])
 
 
 @dataclass
@@ -242,7 +268,7 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, ctx: Ru
     if found is not None:
         for name in STEP_COLUMNS:
             r.columns[name][:found.k] = found.columns[name]
-        r = Resume(found.k, found.state, found.model_step, r.columns, found.saved, found.counters)
+        r = Resume(found.k, found.state, found.model_step, r.columns, found.saved, found.counters, found.warm)
         model._step = r.model_step
     k0, cnt, cols, saved = r.k, r.counters, r.columns, r.saved
     state = r.state
@@ -250,6 +276,8 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, ctx: Ru
     if model.far_every > 1:
         every = max(model.far_every, every - every % model.far_every)
     model(state.pos, state.gamma)   # compile / load the numba kernels outside the timed loop
+    model.warm = r.warm             # (and undo what that evaluation left for the next one)
+    model.solver_log = SolverCounts(cnt.solver_iterations, cnt.solver_solves, cnt.solver_iters_max)
     wall0, cpu0 = cnt.wall_s, cnt.cpu_s
     angle = np.zeros(len(state.pos)) if ctx.trajectory is not None else None
     t0, c0 = time.perf_counter(), time.process_time()
@@ -286,16 +314,22 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, ctx: Ru
         if ctx.progress is not None and (k + 1) % 100 == 0:
             ctx.progress((k + 1) * dt, steps * dt)
         if sink is not None and (k + 1) % every == 0 and k + 1 < steps:
-            cnt.wall_s, cnt.cpu_s = wall0 + time.perf_counter() - t0, cpu0 + time.process_time() - c0
-            sink.save(pack(signature, Resume(k + 1, state, model._step, cols, saved, cnt)))
-    cnt.wall_s, cnt.cpu_s = wall0 + time.perf_counter() - t0, cpu0 + time.process_time() - c0
-    out = _summarise(cols, saved, cnt, s, steps, dt, box, k0)
+            _count(cnt, model, wall0 + time.perf_counter() - t0, cpu0 + time.process_time() - c0)
+            sink.save(pack(signature, Resume(k + 1, state, model._step, cols, saved, cnt, model.warm)))
+    _count(cnt, model, wall0 + time.perf_counter() - t0, cpu0 + time.process_time() - c0)
+    out = _summarise(cols, saved, cnt, s, steps, dt, box, k0, model.solver)
     if sink is not None:
         sink.clear()
     return SimOutput(*out, state.pos, cols)
 
 
-def _summarise(cols, saved, cnt: Counters, s, steps: int, dt: float, box: float, k0: int):
+def _count(cnt: Counters, model: Model, wall: float, cpu: float) -> None:
+    cnt.wall_s, cnt.cpu_s = wall, cpu
+    log = model.solver_log
+    cnt.solver_iterations, cnt.solver_solves, cnt.solver_iters_max = log.iterations, log.solves, log.largest
+
+
+def _summarise(cols, saved, cnt: Counters, s, steps: int, dt: float, box: float, k0: int, solver: str):
     """The series table, the block table and the summary of a finished run."""
     strain_at = np.arange(steps) * dt
     series = pd.DataFrame(saved, columns=list(SERIES_COLUMNS))
@@ -329,6 +363,8 @@ def _summarise(cols, saved, cnt: Counters, s, steps: int, dt: float, box: float,
         max_overlap_depth=c["max_overlap_depth"], contact_nonconverged=c["contact_nonconverged"],
         substeps=c["substeps"], box=box, eta_tau=tau["eta"], n1_tau=tau["n1"],
         blocks_short=float(any(s.block < 2.0 * t for t in tau.values() if math.isfinite(t))),
-        resumed_at_step=k0,
+        resumed_at_step=k0, iterative=float(solver == "iterative"),
+        solver_iters_mean=c["solver_iterations"] / c["solver_solves"] if c["solver_solves"] else math.nan,
+        solver_iters_max=float(c["solver_iters_max"]) if c["solver_solves"] else math.nan,
     )
     return summary, series, blocks

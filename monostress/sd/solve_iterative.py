@@ -323,6 +323,7 @@ class IterativeSystem:
         self.y = strain_column(n, self.shear_rate)
         self.log = SolveLog()
         self._cache = {}
+        self._latest = None
         if far_field == "none":
             self._lub = LubricationSystem(pos, box, gamma, shear_rate=shear_rate, near=self.near)
             self.far = None
@@ -382,6 +383,14 @@ class IterativeSystem:
             out[:, s:s + chunk] = self._solve(np.zeros((2 * self.k, fs.shape[1])), fs, None, "response")[1]
         return out
 
+    def near_response(self, f) -> np.ndarray:
+        """K0 f with K0 = S0^-1 (the preconditioner's sparse factor: lubrication plus the periodic
+        self resistance), the near-field part of :meth:`response` that the scalable contact solve
+        uses (:func:`.contact._splitting`); with ``far_field = "none"`` the exact response."""
+        if self._lub is not None:
+            return self._lub.response(f)
+        return self.pc.s0.solve(np.asarray(f, dtype=float))
+
     def velocities(self, f=None) -> np.ndarray:
         """Disturbance velocities v of the balance with generalised force f (the shear solve if
         f is None or zero; otherwise one solve, warm-started from the shear solution)."""
@@ -395,8 +404,12 @@ class IterativeSystem:
         hit = self._cache.get(f.tobytes())
         if hit is not None:
             return hit[1]
-        x, v = self._solve(self._b1, self._b2_shear + f, self.x_shear, "solve")
+        # warm start: the latest solve with a force (the contact iterations' previous forces, close
+        # to these), else the shear solve
+        x, v = self._solve(self._b1, self._b2_shear + f, self._latest if self._latest is not None else self.x_shear,
+                           "solve")
         self._remember(f, x, v)
+        self._latest = x
         return v
 
     def stresslets(self, v, f) -> np.ndarray:

@@ -227,6 +227,9 @@ class LubricationSystem:
         """The velocity response K f to a generalised force f (3N,) or (3N, m), K = R_FU^-1."""
         return self._fu.solve(np.asarray(f, dtype=float))
 
+    #: the scalable contact solve's near-field response (:func:`.contact._splitting`) is exact here
+    near_response = response
+
     def velocities(self, f=None) -> np.ndarray:
         return self.v_shear if f is None else self.v_shear + self.response(f)
 

@@ -26,6 +26,15 @@ CONTACT_METHODS = ("paper", "iterated", "exact", "lagged")
 COMPLEMENTARITY = ("exact", "lagged")
 #: Far-field models: the periodic Ewald SD mobility, or none (lubrication only).
 FAR_FIELDS = ("ewald", "none")
+#: Linear algebra of the resistance problem (docs/sd_scale.md section 6): dense (the Schur route of
+#: solve.System; O(N^3)), iterative (GMRES on the matrix-free far field with the sparse near field as
+#: preconditioner, or, with far_field = "none", the exact sparse factorisation; O(N log N)), or auto.
+SOLVERS = ("auto", "dense", "iterative")
+#: ``solver = "auto"`` takes the iterative path above these N (the measured crossovers of a whole
+#: RK4 step, docs/sd_scale.md section 6; at and below them the dense path is faster): by far field.
+#: The paper's range (N <= 100) stays dense, so the runs stored before the setting existed are
+#: reproduced bit for bit.
+AUTO_ITERATIVE_ABOVE = {"ewald": 400, "none": 200}
 #: Default lubrication cut-off on the centre separation s (docs/sd_nearfield.md).
 DEFAULT_CUTOFF = 4.0
 #: The largest seed numpy's generator and the store's int64 columns both take.
@@ -60,7 +69,21 @@ SETTINGS = Schema("SDSettings", (
           help="strain discarded as transient before the blocks"),
     Param("block", float, 1e-3, None, default=45.0, unit="strain units", help="strain length of one averaging block"),
     Param("save_every", int, 1, None, default=10, help="steps between rows of the stored time series"),
+    Param("solver", str, default="auto", choices=SOLVERS, in_id_at_default=False,
+          help="resistance solve: dense (O(N^3)) | iterative (matrix-free far field, sparse near field, GMRES; "
+               "O(N log N)) | auto (iterative above the measured crossover in N)"),
+    Param("solver_tol", float, 1e-14, 1e-3, default=1e-8, in_id_at_default=False,
+          help="relative tolerance of every GMRES solve of the iterative path"),
 ))
+
+
+def solver_used(n: int, settings: Mapping[str, Any]) -> str:
+    """``"dense"`` or ``"iterative"``: what ``solver`` (``auto``: by N, :data:`AUTO_ITERATIVE_ABOVE`)
+    means for a run of ``n`` spheres."""
+    chosen = settings["solver"]
+    if chosen != "auto":
+        return chosen
+    return "iterative" if n > AUTO_ITERATIVE_ABOVE[settings["far_field"]] else "dense"
 
 HEADLINE = ("eta", "eta_err", "n1", "n1_err", "n2", "cluster_mean")
 DESCRIPTION = "Stokesian Dynamics of the sheared periodic monolayer: eta, N1, N2 with block errors"
@@ -105,9 +128,11 @@ DENSE_FRICTION_DT = 0.01
 #: with surface gaps of at least max(START_GAP, 2 zeta).
 START_GAP = 0.05
 #: Bytes a run may hold, as a fraction of this machine's memory: the dense resistance problem
-#: (about DENSE_COPIES matrices of (6N)^2 doubles) and the per-step observables (STEP_COLUMNS).
+#: (about DENSE_COPIES matrices of (6N)^2 doubles; the iterative path holds none: ITERATIVE_BYTES per
+#: sphere, measured peak at N = 4096 in docs/sd_scale.md) and the per-step observables (STEP_COLUMNS).
 MEMORY_FRACTION = 0.5
 DENSE_COPIES = 4
+ITERATIVE_BYTES = 2e5
 
 
 def lattice_start_gap(n: int, c: float) -> float:
@@ -121,9 +146,13 @@ def start_gap(n: int, c: float, zeta: float) -> tuple[float, float]:
     return lattice_start_gap(n, c), max(START_GAP, 2.0 * zeta)
 
 
-def memory_bytes(n: int, steps: int) -> float:
+def memory_bytes(n: int, steps: int, solver: str = "dense") -> float:
     """The memory a run of ``n`` spheres and ``steps`` steps needs, roughly."""
-    return DENSE_COPIES * (6.0 * n) ** 2 * 8.0 + len(STEP_COLUMNS) * 8.0 * steps
+    return _solver_bytes(n, solver) + len(STEP_COLUMNS) * 8.0 * steps
+
+
+def _solver_bytes(n: int, solver: str) -> float:
+    return DENSE_COPIES * (6.0 * n) ** 2 * 8.0 if solver == "dense" else ITERATIVE_BYTES * n
 
 
 def machine_memory() -> float:
@@ -150,9 +179,10 @@ def validate(params: Mapping[str, Any], settings: Mapping[str, Any]) -> Iterator
         yield "block", (f"{format_value(block)} is longer than the {format_value(strain - discard)} strain units "
                         f"left after discard = {format_value(discard)} (need block <= strain - discard)")
     steps = int(round(strain / dt)) if strain >= dt else 0
-    need_bytes, have_bytes = memory_bytes(n, steps), MEMORY_FRACTION * machine_memory()
+    solver = solver_used(n, settings)
+    need_bytes, have_bytes = memory_bytes(n, steps, solver), MEMORY_FRACTION * machine_memory()
     if need_bytes > have_bytes:
-        which = "n" if (6.0 * n) ** 2 * 8.0 * DENSE_COPIES > len(STEP_COLUMNS) * 8.0 * steps else "strain"
+        which = "n" if _solver_bytes(n, solver) > len(STEP_COLUMNS) * 8.0 * steps else "strain"
         yield which, (f"n = {n} over {steps} steps needs about {need_bytes / 2 ** 30:.3g} GiB, more than "
                       f"{MEMORY_FRACTION:g} of this machine's {have_bytes / MEMORY_FRACTION / 2 ** 30:.3g} GiB")
 
@@ -179,6 +209,8 @@ def inert(params: Mapping[str, Any], settings: Mapping[str, Any]) -> list[tuple[
     out = []
     if settings["far_field"] == "none":
         out += [(k, "has no effect with far_field = 'none'") for k in ("far_field_every", "ewald_tol")]
+    if solver_used(params["n"], settings) == "dense" or settings["far_field"] == "none":
+        out.append(("solver_tol", "has no effect with the dense solver or far_field = 'none' (exact solves)"))
     if settings["contact"] != "iterated":
         out.append(("iterations", f"has no effect with contact = {settings['contact']!r} (only 'iterated' "
                                   f"iterates)"))

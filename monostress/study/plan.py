@@ -11,6 +11,7 @@ from typing import Any
 
 from .config import SweepConfig
 from .identity import run_id
+from .kinds import _REGISTRY, get_kind
 
 
 @dataclass(frozen=True)
@@ -27,12 +28,26 @@ class RunSpec:
     @classmethod
     def make(cls, kind: str, model_version: str, params: dict[str, Any], settings: dict[str, Any],
              origin: dict[str, str] | None = None) -> RunSpec:
+        ident = identity_settings(_REGISTRY[kind], settings) if kind in _REGISTRY else settings
         return cls(kind, model_version, dict(params), dict(settings),
-                   run_id(kind, model_version, params, settings), dict(origin or {}))
+                   run_id(kind, model_version, params, ident), dict(origin or {}))
+
+
+def identity_settings(kind, settings: dict[str, Any]) -> dict[str, Any]:
+    """The settings that enter a run's identity: all, except those declared
+    ``in_id_at_default = False`` while they hold their default (:class:`~monostress.params.Param`)."""
+    out = {}
+    for name, value in settings.items():
+        p = kind.setting(name)
+        if p is not None and not p.in_id_at_default and value == p.default:
+            continue
+        out[name] = value
+    return out
 
 
 def expand(config: SweepConfig) -> list[RunSpec]:
     """Every run of the sweep, in grid order."""
+    get_kind(config.kind)     # registered (a plugin kind is imported here)
     return [RunSpec.make(config.kind, config.model_version, pt.params, pt.settings, pt.origin)
             for pt in config.points()]
 
