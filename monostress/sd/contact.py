@@ -389,13 +389,15 @@ def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps):
 
     Active set: only contacts that could carry a force enter the local problems: those that
     would close their speculative gap under the current forces (w + b < 0). Splitting: with
-    q^k the current forces and u^k = J v(q^k) + u_inf the true contact velocities, the next q
+    q^k the current forces and u^k = J v(q^k) + u_inf the true contact velocities, G(q^k)
     solves the local problem u = u^k + D0 (q - q^k) over the active set by block PGS, with
     D0 = J K0 J^T (K0 = S0^-1: lubrication plus periodic self resistance, which carries the
-    stiffness of touching pairs). A fixed point is the exact problem's solution (there u = u^k
-    holds exactly). Stops when q changes by at most ``tol`` relative (max norm) and no inactive
-    contact violates its constraint; ``-MAX_OUTER`` if not (counted by the run). Returns
-    (q = [lambda; -t], outer iterations)."""
+    stiffness of touching pairs). A fixed point q = G(q) is the exact problem's solution (there
+    u = u^k holds exactly). The fixed-point iteration is accelerated by Anderson mixing of the
+    last ANDERSON iterates, projected back onto the friction cones (lambda >= 0, |t| <= nu
+    lambda). Stops when |G(q) - q| <= ``tol`` |G(q)| (max norm) and no inactive contact violates
+    its constraint; ``-MAX_OUTER`` if not (counted by the run). Returns (q = [lambda; -t], outer
+    iterations)."""
     p = len(b)
     m = jm.shape[0]
     q = np.zeros(m)
@@ -403,7 +405,7 @@ def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps):
     tol = max(tol, 10.0 * getattr(system, "solver_tol", 0.0))   # q is only as good as the solves
     inset = np.zeros(p, dtype=bool)
     d0 = rows = None
-    change = scale = math.inf
+    hist_q, hist_g = [], []
     for outer in range(1, MAX_OUTER + 1):
         slack = -tol * max(1.0, float(np.max(np.abs(u[:p]))))
         grow = (~inset) & (u[:p] + b < slack)
@@ -414,23 +416,48 @@ def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps):
             ja = jm[rows]
             d0 = ja @ system.near_response(ja.T.toarray())
             d0 = 0.5 * (d0 + d0.T)
-        elif change <= tol * max(scale, 1e-300):
-            return q, outer - 1
+            hist_q, hist_g = [], []           # another map: start the mixing afresh
         if rows is None:            # nothing approaches: no contact force at all
             return q, 0
         act = np.flatnonzero(inset)
         qa = q[rows].copy()
-        sw = _pgs(d0, u[rows] - d0 @ qa, b[act], nus[act], tangential, tol, max_sweeps, qa)
-        if sw < 0:
+        if _pgs(d0, u[rows] - d0 @ qa, b[act], nus[act], tangential, tol, max_sweeps, qa) < 0:
             return q, -outer
-        new = np.zeros(m)
-        new[rows] = qa
-        change = float(np.max(np.abs(new - q)))
-        scale = float(np.max(np.abs(new)))
-        q = new
+        g = np.zeros(m)
+        g[rows] = qa
+        if not grow.any() and np.max(np.abs(g - q)) <= tol * max(float(np.max(np.abs(g))), 1e-300):
+            return q, outer - 1       # (the velocities of q are the system's latest solve)
+        q = _anderson(hist_q, hist_g, q, g, nus, p, tangential)
         v = system.velocities(generalised_force(jm, q[:p], -q[p:] if tangential else None))
         u = jm @ v + u_inf
     return q, -MAX_OUTER
+
+
+#: Iterates mixed by the Anderson acceleration of :func:`_splitting`.
+ANDERSON = 5
+
+
+def _anderson(hist_q, hist_g, q, g, nus, p, tangential):
+    """The next iterate of the fixed-point iteration q -> g = G(q): Anderson mixing (type II) of
+    the last :data:`ANDERSON` pairs (q_i, g_i), projected onto lambda >= 0, |t| <= nu lambda.
+    Appends (q, g) to the histories (trimmed in place)."""
+    hist_q.append(q)
+    hist_g.append(g)
+    del hist_q[:-ANDERSON - 1], hist_g[:-ANDERSON - 1]
+    if len(hist_q) < 2:
+        return g
+    f = np.array([gi - qi for qi, gi in zip(hist_q, hist_g)])    # residuals (k, m)
+    df = np.diff(f, axis=0)
+    dg = np.diff(np.array(hist_g), axis=0)
+    coef = np.linalg.lstsq(df.T, f[-1], rcond=None)[0]
+    out = g - dg.T @ coef
+    lam = np.maximum(out[:p], 0.0)
+    out[:p] = lam
+    if tangential:
+        with np.errstate(invalid="ignore"):       # inf x 0: no bound (rolling)
+            bound = np.where(np.isinf(nus), np.inf, nus * lam)
+        out[p:] = np.clip(out[p:], -bound, bound)
+    return out
 
 
 def push_apart(pos: np.ndarray, box: float, gamma: float, zeta: float, passes: int = 10):

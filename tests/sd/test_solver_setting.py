@@ -1,0 +1,174 @@
+"""The ``solver`` and ``solver_tol`` settings: the scalable path (matrix-free far field, sparse
+near field, GMRES, the active-set contact splitting) inside whole runs, against the dense path
+it replaces above the crossover (docs/sd_scale.md sections 5 and 6)."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+from monostress.errors import InputError
+from monostress.runcontext import RunContext
+from monostress.sd import cell, spec
+from monostress.sd import contact as ct
+from monostress.sd import simulate as sim
+from monostress.sd import solve as sv
+from monostress.sd.sparse import LubricationSystem
+from monostress.study import expand, parse_config
+from monostress.study.checkpoints import CheckpointFile
+
+from .test_solve_iterative import rel, scene
+
+
+def _settings(**kw):
+    return spec.SETTINGS.as_dict(spec.SETTINGS.validate(kw))
+
+
+def test_auto_takes_the_iterative_path_above_the_crossover_only():
+    for far, above in spec.AUTO_ITERATIVE_ABOVE.items():
+        assert spec.solver_used(above, _settings(far_field=far)) == "dense"
+        assert spec.solver_used(above + 1, _settings(far_field=far)) == "iterative"
+        assert spec.solver_used(above + 1, _settings(far_field=far, solver="dense")) == "dense"
+        assert spec.solver_used(4, _settings(far_field=far, solver="iterative")) == "iterative"
+    assert spec.AUTO_ITERATIVE_ABOVE["ewald"] >= 100 and spec.AUTO_ITERATIVE_ABOVE["none"] >= 100
+
+
+def _config(text):
+    return parse_config(tomllib.loads(text))
+
+
+def _ids(text):
+    return [r.run_id for r in expand(_config(text))]
+
+
+BASE = 'kind = "sd"\n[axes]\nc = [0.3]\nzeta = 1e-2\nnu = 0.0\nn = 500\nstrain = 1.0\n'
+
+
+def test_the_new_settings_at_their_defaults_keep_every_run_id():
+    """A run that leaves solver/solver_tol at their defaults has the id it had before they existed
+    (tests/test_pinned.py checks the shipped configs' 591 ids); any other value is another run."""
+    plain = _ids(BASE + "[settings]\ndiscard = 0\nblock = 0.5\n")
+    assert _ids(BASE + '[settings]\ndiscard = 0\nblock = 0.5\nsolver = "auto"\nsolver_tol = 1e-8\n') == plain
+    dense = _ids(BASE + '[settings]\ndiscard = 0\nblock = 0.5\nsolver = "dense"\n')
+    loose = _ids(BASE + '[settings]\ndiscard = 0\nblock = 0.5\nsolver = "iterative"\nsolver_tol = 1e-4\n')
+    assert len({plain[0], dense[0], loose[0]}) == 3
+
+
+def test_solver_tol_is_refused_where_it_cannot_matter():
+    with pytest.raises(InputError, match="solver_tol"):
+        _config(BASE.replace("n = 500", "n = 25") + "[settings]\ndiscard = 0\nblock = 0.5\nsolver_tol = 1e-4\n")
+    with pytest.raises(InputError, match="solver"):
+        _config(BASE + '[settings]\nsolver = "cholesky"\n')
+
+
+def test_the_iterative_path_needs_no_dense_matrix_memory():
+    s = _settings(solver="iterative")
+    assert spec.memory_bytes(4096, 0, spec.solver_used(4096, s)) < 2 ** 30
+    assert spec.memory_bytes(4096, 0, "dense") > 10 * 2 ** 30
+
+
+RUN = dict(zeta=1e-3, n=25, seed=3, discard=0.0, solver_tol=1e-10)
+
+
+def _run(solver, c, nu, contact, steps, **settings):
+    """``steps`` steps of N = 25 from a configuration with 10 touching pairs (the same start)."""
+    pos, _ = scene(25, c, 0.0)
+    s = spec.SETTINGS.validate(solver=solver, solver_tol=1e-10, contact=contact, discard=0.0,
+                               block=steps * 0.005, **settings)
+    return sim.run(sim.Model(25, c, 1e-3, nu, s), pos, steps)
+
+
+@pytest.mark.parametrize("c,nu,contact", [(0.6, 0.5, "exact"), (0.6, 10.0, "lagged"), (0.4, 0.0, "exact")])
+def test_a_run_on_the_iterative_path_follows_the_dense_run(c, nu, contact):
+    """The same run (N = 25, a start with touching pairs) on both paths: eta and N1 of every step
+    and the final positions agree far below 1e-6 (issue acceptance: <= 1e-6 over 2 strain units:
+    benchmarks/bench_scale.py --equality)."""
+    dense = _run("dense", c, nu, contact, 20)
+    it = _run("iterative", c, nu, contact, 20)
+    assert dense.summary["iterative"] == 0.0 and it.summary["iterative"] == 1.0
+    assert math.isnan(dense.summary["solver_iters_mean"]) and 5 <= it.summary["solver_iters_mean"] <= 60
+    assert np.array_equal(it.steps["contacts"], dense.steps["contacts"]) and dense.steps["contacts"].min() >= 2
+    for key in ("eta", "n1"):
+        assert rel(it.steps[key], dense.steps[key]) <= 1e-7, key
+    assert np.abs(it.final - dense.final).max() <= 1e-7
+    assert it.summary["contact_nonconverged"] == dense.summary["contact_nonconverged"] == 0
+
+
+def test_lubrication_only_on_the_sparse_path_equals_dense():
+    dense = _run("dense", 0.6, 0.5, "exact", 10, far_field="none")
+    sparse = _run("iterative", 0.6, 0.5, "exact", 10, far_field="none")
+    for key in ("eta", "n1", "n2"):
+        assert rel(sparse.steps[key], dense.steps[key]) <= 1e-10, key
+    assert np.abs(sparse.final - dense.final).max() <= 1e-10
+
+
+class _DieAfterSave(CheckpointFile):
+    """A checkpoint file whose first save is followed by a kill."""
+
+    def save(self, arrays):
+        super().save(arrays)
+        raise KeyboardInterrupt
+
+
+def test_an_iterative_run_resumes_bit_identically(tmp_path):
+    """The warm start and the iteration counters travel with the checkpoint: a killed run resumes
+    into exactly the uninterrupted run's numbers."""
+    kw = dict(c=0.4, zeta=1e-2, nu=1.0, n=9, strain=0.7, seed=2, discard=0.0, block=0.35, solver="iterative")
+    ref = sim.simulate(**kw)
+    with pytest.raises(KeyboardInterrupt):
+        sim.simulate(**kw, ctx=RunContext(checkpoint=_DieAfterSave(tmp_path / "ck.npz"), checkpoint_every=0.5))
+    out = sim.simulate(**kw, ctx=RunContext(checkpoint=CheckpointFile(tmp_path / "ck.npz"), checkpoint_every=0.5))
+    assert out.summary["resumed_at_step"] == 50
+    for col in spec.STEP_COLUMNS:
+        assert np.array_equal(out.steps[col], ref.steps[col]), col
+    assert np.array_equal(out.final, ref.final)
+    for key in ("solver_iters_mean", "solver_iters_max"):
+        assert out.summary[key] == ref.summary[key]
+
+
+def test_the_run_model_uses_the_matrix_free_far_field():
+    model = sim.Model(9, 0.4, 1e-2, 0.0, spec.SETTINGS.validate(solver="iterative", far_field_every=1))
+    conf = cell.random_configuration(9, 0.4, 1)
+    model(conf.pos, 0.0)
+    assert type(model._far.op).__name__ == "MobilityOperator"     # never the dense adapter
+    assert model.solver_log.solves == 1 and model.warm is not None and model.warm.shape == (54,)
+
+
+@pytest.mark.parametrize("nu", [0.0, 0.5, 10.0])
+def test_the_splitting_on_the_exact_lubrication_response_is_the_dense_solution(nu):
+    """With far_field = "none" the splitting's D0 is the exact D: its active-set solution equals
+    the dense PGS on every candidate to the PGS tolerance."""
+    zeta, gamma = 1e-3, 0.3
+    pos, box = scene(25, 0.6, gamma)
+    dense = sv.System(pos, box, gamma, far_field="none")
+    lub = LubricationSystem(pos, box, gamma)
+    cands = ct.candidates_among(lub.pairs, zeta + 0.04)
+    a = ct.solve_contacts(dense, cands, zeta, nu, "exact")
+    b = ct.solve_contacts(lub, cands, zeta, nu, "exact")
+    assert a.active >= 2 and b.active == a.active and 0 < b.sweeps < 5
+    assert rel(b.lam, a.lam) <= 1e-8 and rel(b.force, a.force) <= 1e-8
+    if nu > 0:
+        assert rel(b.t, a.t) <= 1e-8
+
+
+def test_sparse_jacobian_equals_the_dense_one():
+    pos, box = scene(25, 0.6, 0.0)
+    cands = ct.candidates(pos, box, 0.0, 0.2)
+    for tangential in (False, True):
+        dense = ct.jacobian(cands, 25, tangential)
+        sparse = ct.jacobian(cands, 25, tangential, sparse=True)
+        assert np.array_equal(sparse.toarray(), dense)
+
+
+def test_the_compiled_monte_carlo_sweep_is_its_python_twin():
+    rng = np.random.default_rng(4)
+    start = cell.random_configuration(16, 0.5, 5, sweeps=0).pos
+    a, b = start.copy(), start.copy()
+    L = cell.box_side(16, 0.5)
+    for _ in range(5):
+        order, moves = rng.permutation(16), rng.uniform(-1.0, 1.0, (16, 2))
+        assert cell._mc_sweep(a, order, moves, 0.4, L, 2.05) == cell.mc_sweep_python(b, order, moves, 0.4, L, 2.05)
+        assert np.array_equal(a, b)
