@@ -29,8 +29,10 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         # the large step; friction only between touching surfaces: no O(dt) excess of sticking,
         # docs/tradeoffs.md section 6), the Ewald mobility to 1e-4 and built once per step
         # (lubrication and contacts stay exact at every stage; reusing it over 0.2 strain units
-        # biases eta at c = 0.5, docs/tradeoffs.md section 2): docs/tradeoffs.md section 3
-        "fast": {"dt": 0.04, "far_field_every": 1, "ewald_tol": 1e-4, "contact": "lagged"},
+        # biases eta at c = 0.5, docs/tradeoffs.md section 2): docs/tradeoffs.md section 3; on
+        # the iterative path (large N) GMRES to 1e-4, the Ewald tolerance (docs/sd_scale.md
+        # section 6: velocity and stresslet errors of 1e-4 relative; no effect on the dense path)
+        "fast": {"dt": 0.04, "far_field_every": 1, "ewald_tol": 1e-4, "contact": "lagged", "solver_tol": 1e-4},
         "paper": {},
         # half the time step, Ewald to 1e-10, lubrication out to s = 6 (the cut-off is the
         # largest deterministic error of `paper`)
