@@ -1,5 +1,6 @@
 """``monostress db``: list, filter and export the runs of the run store; ``monostress db check``
-verifies the store (and ``--repair`` sets bad entries aside)."""
+verifies the store (and ``--repair`` sets bad entries aside); ``monostress db migrate`` converts a
+version-1 store; ``monostress db --sql QUERY`` runs a DuckDB query over the store's datasets."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from ..atomic import atomic_path
 
 
 @click.command("db")
-@click.argument("action", required=False, type=click.Choice(["check"]), metavar="[check]")
+@click.argument("action", required=False, type=click.Choice(["check", "migrate"]), metavar="[check|migrate]")
 @click.option("--store", "store_dir", type=click.Path(file_okay=False), default="results/store",
               show_default=True, help="Run store directory.")
 @click.option("--kind", "kind", metavar="KIND", help="Only runs of this kind.")
@@ -25,15 +26,27 @@ from ..atomic import atomic_path
 @click.option("--repair", is_flag=True,
               help="With check: move every bad entry to <store>/quarantine/ (the next sweep recomputes those "
                    "runs) and say what was moved.")
-def db(action, store_dir, kind, status, where, csv_path, repair) -> None:
+@click.option("--sql", "sql", metavar="QUERY",
+              help="Run a DuckDB query over the store (views <kind>_summary, <kind>_<table>, e.g. sd_summary, "
+                   "sd_blocks: the complete runs) and print the result (or write it with --csv). Needs the "
+                   "extra: pip install 'monostress[sql]'.")
+def db(action, store_dir, kind, status, where, csv_path, repair, sql) -> None:
     """List the runs of the store: run id prefix, kind, status, parameters, headline results.
 
     Runs whose files are unreadable or incomplete are skipped, each with one warning line.
 
     \b
-    monostress db check [--repair]: verify every run entry (each file read in full with its
-    declared schema; one entry per run id) and STORE.json (format, schema version). Exit 0 if
-    the store is clean (or every problem was repaired), 1 if problems remain, 2 for bad input.
+    monostress db check [--repair]: verify every run (each file read in full with its declared
+    schema; every table of its summary's write) and STORE.json (format, schema version). Exit 0
+    if the store is clean (or every problem was repaired), 1 if problems remain, 2 for bad input.
+
+    \b
+    monostress db migrate: convert a store in the version-1 layout (runs/<kind>/<run_id>.<status>/)
+    to the current one (<kind>/<table>/<run_id>.parquet); safe to interrupt and rerun.
+
+    \b
+    monostress db --sql "select ..." [--csv FILE]: a DuckDB query over the views <kind>_summary
+    (every complete run, ok and failed) and <kind>_<table> (the ok runs' extra tables).
     """
     from ..errors import InputError
     from ..study import RunStore, read_runs
@@ -41,17 +54,27 @@ def db(action, store_dir, kind, status, where, csv_path, repair) -> None:
     from ..study.store import known_kind
 
     if action == "check":
-        if kind or status or where or csv_path:
+        if kind or status or where or csv_path or sql:
             raise click.UsageError("'db check' takes only --store and --repair")
         _check(RunStore(store_dir), repair)
         return
     if repair:
         raise click.UsageError("'--repair' goes with 'db check'")
+    if action == "migrate":
+        if kind or status or where or csv_path or sql:
+            raise click.UsageError("'db migrate' takes only --store")
+        _migrate(RunStore(store_dir, note=lambda message: None))
+        return
     store = RunStore(store_dir)
     store.check_location()
     if not store.exists():
         raise InputError(f"--store: no run store at {store_dir} (run `monostress sweep CONFIG` first)")
-    store.check_version()
+    store.require_current()
+    if sql is not None:
+        if kind or status or where:
+            raise click.UsageError("'--sql' takes only --store and --csv (select and filter in the query)")
+        _sql(store, sql, csv_path)
+        return
     if kind is not None and kind not in store.kinds():
         from ..study.kinds import did_you_mean
         raise InputError(f"--kind: no runs of kind '{kind}' in {store_dir}{did_you_mean(kind, store.kinds())}; "
@@ -63,14 +86,7 @@ def db(action, store_dir, kind, status, where, csv_path, repair) -> None:
         else:   # nothing selected: the names must still exist
             check_where(where, store.columns(kind))
     if csv_path is not None:
-        try:
-            with atomic_path(csv_path) as tmp:
-                df.to_csv(tmp, index=False, float_format="%.17g")
-        except OSError as exc:
-            click.echo(f"Error: --csv: cannot write {csv_path}: {exc.strerror or exc} "
-                       f"({exc.filename or csv_path}); nothing written, the store is untouched", err=True)
-            sys.exit(1)
-        click.echo(f"wrote {len(df)} runs to {csv_path}")
+        _write_csv(df, csv_path, "runs")
         return
     if not len(df):
         click.echo(f"no runs in {store_dir} match")
@@ -78,6 +94,87 @@ def db(action, store_dir, kind, status, where, csv_path, repair) -> None:
     click.echo(render(df, known_kind))
     counts = df["status"].value_counts()
     click.echo(f"{len(df)} runs ({', '.join(f'{k}: {counts[k]}' for k in counts.index)}) in {store_dir}")
+
+
+def _write_csv(df, csv_path: str, what: str) -> None:
+    """Every column of ``df`` to ``csv_path``, atomically (``%.17g``: exact round trip); exit 1 if
+    it cannot be written."""
+    try:
+        with atomic_path(csv_path) as tmp:
+            df.to_csv(tmp, index=False, float_format="%.17g")
+    except OSError as exc:
+        click.echo(f"Error: --csv: cannot write {csv_path}: {exc.strerror or exc} "
+                   f"({exc.filename or csv_path}); nothing written, the store is untouched", err=True)
+        sys.exit(1)
+    click.echo(f"wrote {len(df)} {what} to {csv_path}")
+
+
+def _view_name(kind: str, table: str) -> str:
+    return f"{kind}_{table}"
+
+
+def _sql(store, query: str, csv_path: str | None) -> None:
+    """``db --sql``: the query over one DuckDB view per dataset (the complete runs' files)."""
+    from ..errors import InputError
+
+    try:
+        import duckdb
+    except ImportError:
+        raise InputError("--sql needs DuckDB, which is not installed: pip install 'monostress[sql]'") from None
+    con = duckdb.connect()
+    try:
+        views = []
+        for kind in store.kinds():
+            for table in ["summary", *store.tables(kind)]:
+                files = [str(p) for p in store.complete_files(kind, table)]
+                if not files:
+                    continue
+                name = _view_name(kind, table)
+                listing = ", ".join("'" + f.replace("'", "''") + "'" for f in files)
+                con.execute(f'create view "{name}" as select * from read_parquet([{listing}])')
+                views.append(name)
+        try:
+            df = con.execute(query).df()
+        except duckdb.Error as exc:
+            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            raise InputError(f"--sql: {first} (views: {', '.join(views) or 'none, the store has no runs'})") from None
+    finally:
+        con.close()
+    if csv_path is not None:
+        _write_csv(df, csv_path, "rows")
+        return
+    if not len(df):
+        click.echo("no rows")
+        return
+    click.echo(df.to_string(index=False))
+    click.echo(f"{len(df)} row{'' if len(df) == 1 else 's'}")
+
+
+def _migrate(store) -> None:
+    """``db migrate``: convert a version-1 store, one line saying what was done."""
+    from ..errors import InputError
+
+    store.check_location()
+    if not store.exists() or not ((store.root / "STORE.json").exists() or store.v1_runs_dir.is_dir()
+                                  or store.kinds()):
+        raise InputError(f"--store: no run store at {store.root}")
+    try:
+        report = store.migrate()
+    except OSError as exc:
+        click.echo(f"Error: db migrate: cannot convert the store {store.root}: {exc.strerror or exc} "
+                   f"({exc.filename or store.root}); nothing lost: every run is in the old or the new layout, "
+                   f"rerun to complete", err=True)
+        sys.exit(1)
+    if not report.needed:
+        click.echo(f"store {store.root} is in layout version {store.layout_version()}: nothing to migrate")
+        return
+    for line in report.set_aside:
+        click.echo(f"set aside {line}")
+    runs = ", ".join(f"{n} {k}" for k, n in sorted(report.runs.items())) or "none"
+    aside = (f"; {len(report.set_aside)} incomplete entries set aside in {report.quarantine}" if report.set_aside
+             else "")
+    click.echo(f"migrated {report.total} runs ({runs}) of {store.root} to layout version "
+               f"{store.layout_version()}{aside}")
 
 
 def _check(store, repair: bool) -> None:

@@ -1,32 +1,55 @@
-"""The run store: one directory of Parquet files per finished run, written atomically.
+"""The run store: each table of a kind is one Parquet dataset, one file per run, written atomically.
 
-Layout (``docs/study.md`` has the full description and the schema)::
+Layout, schema version 2 (``docs/study.md`` has the full description and the schema)::
 
-    <root>/STORE.json                              {"format": "monostress-run-store", "schema_version": 1}
-    <root>/.lock                                   held (flock) by a running sweep
-    <root>/runs/<kind>/<run_id>.<status>/summary.parquet   one row; status "ok" or "failed"
-    <root>/runs/<kind>/<run_id>.<status>/<table>.parquet   extra tables the kind declares
-    <root>/runs/<kind>/.tmp-*/  .old-*/            being written / being replaced (hidden)
-    <root>/sweeps/<UTC time>-<name>.toml           resolved config of every sweep
-    <root>/checkpoints/<kind>/<run_id>.npz         a long run's last checkpoint
-    <root>/quarantine/<UTC time>/<kind>/<entry>    entries set aside by ``monostress db check --repair``
+    <root>/STORE.json                          {"format": "monostress-run-store", "schema_version": 2}
+    <root>/.lock                               held (flock) by a running sweep
+    <root>/<kind>/summary/<run_id>.parquet     one row per run, ok or failed (``status`` column)
+    <root>/<kind>/<table>/<run_id>.parquet     the extra tables the kind declares (``blocks``, ``series``)
+    <root>/<kind>/<dataset>/.tmp-*, .old-*     a file being written / being replaced (hidden, no .parquet)
+    <root>/sweeps/<UTC time>-<name>.toml       resolved config of every sweep
+    <root>/checkpoints/<kind>/<run_id>.npz     a long run's last checkpoint
+    <root>/trajectories/<kind>/<run_id>.gsd    a run's trajectory, when asked for
+    <root>/quarantine/<UTC time>/...           files set aside by ``monostress db check --repair``
 
-A run is written into a hidden ``.tmp-*`` directory, flushed to disk, and renamed to its final
-name; an entry it replaces is first renamed to a hidden ``.old-*`` name and removed afterwards.
-Readers ignore hidden names, so at every instant each run id has at most one visible, complete
-entry. :meth:`RunStore.recover` (run by every sweep) removes leftover ``.tmp-*`` directories and
-stale checkpoint ``*.tmp`` files, and restores an ``.old-*`` entry whose replacement never arrived
-(a crash between the two renames).
+So each dataset directory is read without monostress, one row per run in the summary::
+
+    pd.read_parquet("<root>/sd/summary")
+    polars.scan_parquet("<root>/sd/summary/*.parquet").collect()
+    duckdb.sql("select avg(\\"result.eta\\") from '<root>/sd/summary/*.parquet'")
+
+because every file of a dataset carries the dataset's one full schema (declared parameter and
+setting types, every result column any run of the kind has, nulls typed as their column): a
+write that brings a new column first rewrites the kind's other files with it (each file
+atomically), so that readers never merge, drop or mistype columns.
+
+**Writing** (:meth:`RunStore.write_run`): each file of the run is written to a hidden temporary
+name in its dataset directory and flushed; the run's previous files (a retried failed run,
+``--force``) are renamed to hidden ``.old-*`` names, summary first; then each table is renamed
+to ``<run_id>.parquet`` and the summary last, so that a visible summary means a complete run.
+Every file of one write carries the same random *write token* in its Parquet metadata
+(``monostress.write``); the summary also lists the tables written (``monostress.tables``) and
+the status (``monostress.status``). The completeness check requires every listed table to carry
+the summary's token, so a summary is never paired with another write's table.
+:meth:`RunStore.recover` (run by every sweep, under the lock) removes ``.tmp-*`` files and
+tables that have no summary (a write killed before its summary), and restores the ``.old-*``
+files of a run whose replacement never got its summary in.
 
 Reading uses one explicit pyarrow schema per table (:func:`summary_schema`,
-:func:`extra_table_schema`): every file is cast to it and missing columns become nulls.
+:func:`extra_table_schema`): every file is cast to it and missing columns become nulls. A run is
+*complete* only if its summary reads with the declared schema (one row, of that run id and kind,
+the status its metadata gives) and every table it lists is there, of the same write, and reads
+with its schema. Anything else is a *bad entry* (a :class:`Problem`): readers skip it with a
+one-line warning naming it, a sweep does not count it as done (it recomputes the run and
+replaces it), and :meth:`RunStore.check` (``monostress db check``) lists every one and can move
+them to ``quarantine/``.
 
-A visible entry is *complete* only if its summary reads with the declared schema (one row, of that
-run id, status and kind) and every table it was written with is there and reads with its schema
-(the summary's metadata lists the tables written, ``monostress.tables``). Anything else is a *bad
-entry* (a :class:`Problem`): readers skip it with a one-line warning naming it, a sweep does not
-count it as done (it recomputes the run and replaces the entry), and :meth:`RunStore.check`
-(``monostress db check``) lists every one and can move them to ``quarantine/``.
+**Version 1** (``runs/<kind>/<run_id>.<status>/{summary,<table>}.parquet``) is converted by
+:meth:`RunStore.migrate` (``monostress db migrate``; the first write of a sweep does it too), run
+by run and crash-safely: a run is written in the new layout before its old directory is removed,
+and ``STORE.json`` says version 2 only once every run is converted, so that a killed migration is
+completed by the next one. Readers never migrate (reading never writes): on a version-1 store
+they stop with one line saying to run ``monostress db migrate``.
 """
 
 from __future__ import annotations
@@ -54,17 +77,27 @@ if TYPE_CHECKING:  # pandas is imported where tables are read, not when the stor
 from ..errors import InputError
 from .kinds import _REGISTRY, Kind, load_plugins
 
-SCHEMA_VERSION = 1
-#: The layouts this code reads (no migrations yet).
-KNOWN_SCHEMA_VERSIONS = (1,)
+SCHEMA_VERSION = 2
+#: The layouts this code reads (1: only to migrate it).
+KNOWN_SCHEMA_VERSIONS = (1, 2)
 FORMAT = "monostress-run-store"
 DEFAULT_STORE = "results/store"
 STATUSES = ("ok", "failed")
 QUARANTINE = "quarantine"
-#: Summary metadata key: JSON list of the extra tables written with the run.
+SUMMARY = "summary"
+#: Names at the store's root that are not kinds (``runs``: the version-1 layout).
+RESERVED = frozenset({"runs", "sweeps", "checkpoints", "trajectories", QUARANTINE})
+#: Summary metadata: JSON list of the extra tables written with the run.
 MANIFEST_KEY = b"monostress.tables"
-_ENTRY_RE = re.compile(r"^([0-9a-f]{32})\.(ok|failed)$")
+#: Metadata of every file of a run: the random token of the write that made it.
+WRITE_KEY = b"monostress.write"
+#: Summary metadata: the run's status (so that planning reads footers only).
+STATUS_KEY = b"monostress.status"
+_FILE_RE = re.compile(r"^([0-9a-f]{32})\.parquet$")
+_V1_ENTRY_RE = re.compile(r"^([0-9a-f]{32})\.(ok|failed)$")
 _TABLE_RE = re.compile(r"^[a-z][a-z0-9_]*$")
+_KIND_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+_HIDDEN_RE = re.compile(r"^\.(tmp|old)-([0-9a-f]+)-([0-9a-f]{32})$")
 
 ARROW_TYPES: dict[type, pa.DataType] = {float: pa.float64(), int: pa.int64(), str: pa.string(),
                                         bool: pa.bool_()}
@@ -102,7 +135,7 @@ def summary_schema(params: Sequence[tuple[str, pa.DataType]], settings: Sequence
     fields += [pa.field(f"setting.{n}", t) for n, t in settings]
     fields += [pa.field(f"result.{n}", pa.float64()) for n in results]
     fields += list(SUMMARY_TAIL)
-    return pa.schema(fields, metadata={"monostress.table": "summary",
+    return pa.schema(fields, metadata={"monostress.table": SUMMARY,
                                        "monostress.store_schema": str(SCHEMA_VERSION)})
 
 
@@ -129,17 +162,25 @@ class RunRecord:
 
 @dataclass(frozen=True)
 class Entry:
+    """A stored run: its summary file ``path`` (``<root>/<kind>/summary/<run_id>.parquet``) and the
+    status its metadata gives (``""`` if the footer cannot be read)."""
+
     kind: str
     run_id: str
     status: str
     path: Path
 
+    def table_path(self, table: str) -> Path:
+        """Where the run's ``table`` is (``<root>/<kind>/<table>/<run_id>.parquet``)."""
+        return self.path.parent.parent / table / self.path.name
+
 
 @dataclass(frozen=True)
 class Problem:
     """Something in the store that is not a complete, readable run (or a store-level fault).
-    ``kind`` and ``name`` locate it under ``runs/`` (``kind == ""``: the store itself, e.g.
-    ``STORE.json``); ``what`` is one line; ``entry``: it has the name of a run entry."""
+    ``where``: ``<kind>/<run_id>`` for a run (``path`` its summary), ``<kind>/<dataset>/<name>``
+    for a stray or orphaned file, ``STORE.json`` (``kind == ""``) for the store itself; ``what``
+    is one line; ``entry``: a run's fault, which readers warn about when they skip the run."""
 
     kind: str
     name: str
@@ -150,7 +191,7 @@ class Problem:
 
     @property
     def where(self) -> str:
-        return f"runs/{self.kind}/{self.name}" if self.kind else self.name
+        return f"{self.kind}/{self.name}" if self.kind else self.name
 
     def __str__(self) -> str:
         return f"{self.where}: {self.what}"
@@ -161,7 +202,7 @@ class CheckReport:
     """What :meth:`RunStore.check` found (and, with ``repair``, did)."""
 
     root: Path
-    entries: int = 0                                   # visible run entries examined
+    entries: int = 0                                   # runs (summary files) examined
     kinds: int = 0
     problems: list[Problem] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)     # harmless leftovers, cleaned by the next sweep
@@ -178,6 +219,23 @@ class CheckReport:
         return not self.problems or (bool(self.repaired) and not self.unrepaired)
 
 
+@dataclass
+class MigrationReport:
+    """What :meth:`RunStore.migrate` did: ``runs`` converted per kind, version-1 entries that were
+    not complete runs (set aside under ``quarantine/``, one line each), whether there was
+    anything to do."""
+
+    root: Path
+    needed: bool = False
+    runs: dict[str, int] = field(default_factory=dict)
+    set_aside: list[str] = field(default_factory=list)
+    quarantine: Path | None = None
+
+    @property
+    def total(self) -> int:
+        return sum(self.runs.values())
+
+
 def _fsync(path: Path) -> None:
     try:
         fd = os.open(path, os.O_RDONLY)
@@ -192,7 +250,7 @@ def _fsync(path: Path) -> None:
 
 
 def _remove(path: Path) -> None:
-    """Remove an entry being replaced: a directory, or a file a user left under an entry's name."""
+    """Remove a file (or a directory a user left under a file's name)."""
     if path.is_dir() and not path.is_symlink():
         shutil.rmtree(path, ignore_errors=True)
     else:
@@ -202,41 +260,89 @@ def _remove(path: Path) -> None:
             pass
 
 
+def _exists(path: Path) -> bool:
+    return path.exists() or path.is_symlink()
+
+
 def _stderr_warning(message: str) -> None:
     print(f"warning: {message}", file=sys.stderr, flush=True)
+
+
+def _stderr_note(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def _listdir(path: Path) -> list[str]:
+    try:
+        return sorted(os.listdir(path))
+    except (FileNotFoundError, NotADirectoryError):
+        return []
+
+
+def _meta(schema: pa.Schema, key: bytes) -> str | None:
+    raw = (schema.metadata or {}).get(key)
+    if raw is None:
+        return None
+    try:
+        return raw.decode()
+    except UnicodeDecodeError:
+        return None
+
+
+@dataclass
+class _KindFiles:
+    """The directory listing of one kind: summaries and tables by run id, the names that do not
+    belong, and the hidden leftovers of interrupted writes."""
+
+    summaries: dict[str, Path] = field(default_factory=dict)
+    tables: dict[str, dict[str, Path]] = field(default_factory=dict)
+    stray: list[Problem] = field(default_factory=list)
+    hidden: list[Path] = field(default_factory=list)
 
 
 class RunStore:
     """A run store rooted at ``root`` (created on the first write).
 
     ``warn(message)`` is called once per bad entry a reader skips (default: one ``warning:``
-    line on stderr)."""
+    line on stderr); ``note(message)`` once when a write converts a version-1 store."""
 
-    def __init__(self, root: str | os.PathLike, *, warn=None):
+    def __init__(self, root: str | os.PathLike, *, warn=None, note=None):
         self.root = Path(root)
         self.warn = warn or _stderr_warning
+        self.note = note or _stderr_note
         self.plan_problems: list[Problem] = []         # bad entries the last existing() call found
         self._warned: set[tuple[str, str]] = set()
         self._verdicts: dict[tuple[Path, int], Problem | None] = {}
+        self._schemas: dict[tuple[str, str], tuple[pa.Schema, int]] = {}   # dataset -> (schema, dir mtime)
+        self._locked = False
 
     def __repr__(self) -> str:
         return f"RunStore({str(self.root)!r})"
 
     # ---- layout ------------------------------------------------------------------------------
     @property
-    def runs_dir(self) -> Path:
-        return self.root / "runs"
-
-    @property
     def sweeps_dir(self) -> Path:
         return self.root / "sweeps"
+
+    @property
+    def v1_runs_dir(self) -> Path:
+        """Where the version-1 layout kept its runs (``runs/<kind>/<run_id>.<status>/``)."""
+        return self.root / "runs"
+
+    def kind_dir(self, kind: str) -> Path:
+        return self.root / kind
+
+    def dataset_dir(self, kind: str, table: str = SUMMARY) -> Path:
+        """The Parquet dataset of ``kind``'s ``table`` (``summary`` or an extra table): one file
+        per run, readable as a whole by pandas, Polars, DuckDB and pyarrow."""
+        return self.root / kind / table
 
     def exists(self) -> bool:
         return self.root.is_dir()
 
     def check_location(self) -> None:
         """Refuse a store path that cannot be a directory: the path or one of its parents is a
-        file, or ``runs``/``sweeps``/``checkpoints`` inside it are files (an :class:`InputError`)."""
+        file, or ``sweeps``/``checkpoints``/... inside it are files (an :class:`InputError`)."""
         root = self.root
         if root.exists() and not root.is_dir():
             raise InputError(f"store {root} is a file, not a directory", key="store", value=str(root))
@@ -248,7 +354,7 @@ class RunStore:
                                          value=str(root))
                     break
             return
-        for sub in ("runs", "sweeps", "checkpoints", QUARANTINE):
+        for sub in sorted(RESERVED):
             p = root / sub
             if p.exists() and not p.is_dir():
                 raise InputError(f"store {root}: {p} is a file, not a directory; this is not a run store "
@@ -295,16 +401,38 @@ class RunStore:
         return info
 
     def check_version(self) -> None:
-        """Refuse a store this code cannot read: a path under a file (:meth:`check_location`), an
-        unreadable or odd ``STORE.json`` (not an object), a foreign ``format``, a schema version
-        that is not a known integer (a newer one: upgrade). Each an :class:`InputError`."""
+        """Refuse a store this code cannot read or migrate: a path under a file
+        (:meth:`check_location`), an unreadable or odd ``STORE.json`` (not an object), a foreign
+        ``format``, a schema version that is not a known integer (a newer one: upgrade). Each an
+        :class:`InputError`. A version-1 store passes (a write migrates it; see
+        :meth:`require_current` for readers)."""
         self.read_meta()
 
+    def layout_version(self) -> int:
+        """The layout of the store: ``STORE.json``'s schema version, else 1 if a version-1
+        ``runs/`` directory holds kinds, else the current one (a new or empty store)."""
+        info = self.read_meta()
+        if info is not None:
+            return info["schema_version"]
+        if any(not n.startswith(".") for n in _listdir(self.v1_runs_dir)):
+            return 1
+        return SCHEMA_VERSION
+
+    def require_current(self) -> None:
+        """:meth:`check_version`, and refuse a version-1 store (not yet migrated) in one line."""
+        if self.layout_version() == 1:
+            raise InputError(f"store {self.root} is in the version-1 layout (runs/<kind>/<run_id>.<status>/): "
+                             f"convert it with `monostress db migrate --store {self.root}` (any sweep into it "
+                             f"converts it too)")
+
     def _init(self) -> None:
+        """Ready the store for a write: refuse what cannot be written, create it, migrate a
+        version-1 store (under the lock, unless held already)."""
         self.check_version()
-        self.runs_dir.mkdir(parents=True, exist_ok=True)
-        meta = self.root / "STORE.json"
-        if not meta.exists():
+        self.root.mkdir(parents=True, exist_ok=True)
+        if self.layout_version() == 1:
+            self.migrate()
+        elif not (self.root / "STORE.json").exists():
             self._write_meta()
 
     def _write_meta(self) -> None:
@@ -312,179 +440,214 @@ class RunStore:
         tmp = self.root / f".STORE.json.{os.getpid()}.tmp"
         try:
             tmp.write_text(json.dumps({"format": FORMAT, "schema_version": SCHEMA_VERSION}) + "\n")
+            _fsync(tmp)
             os.replace(tmp, meta)
+            _fsync(self.root)
         finally:
             tmp.unlink(missing_ok=True)
 
     def kinds(self) -> list[str]:
-        if not self.runs_dir.is_dir():
-            return []
-        return sorted(p.name for p in self.runs_dir.iterdir() if p.is_dir() and not p.name.startswith("."))
+        """The kinds with runs: directories at the root that hold a ``summary`` dataset (not
+        hidden, not one of the store's own directories)."""
+        return [n for n in _listdir(self.root)
+                if not n.startswith(".") and n not in RESERVED and (self.root / n / SUMMARY).is_dir()]
 
-    def _listing(self, kind: str) -> tuple[list[Entry], list[Problem]]:
-        """The visible entries of ``kind`` that have a summary file, and the visible names that
-        are not such entries (from the directory listing only)."""
-        kdir = self.runs_dir / kind
-        try:
-            names = sorted(os.listdir(kdir))
-        except (FileNotFoundError, NotADirectoryError):
-            return [], []
-        entries, stray = [], []
-        for name in names:
-            if name.startswith("."):
+    def _files(self, kind: str) -> _KindFiles:
+        """The listing of ``kind``'s datasets (names only, nothing read)."""
+        kdir = self.root / kind
+        out = _KindFiles()
+        for dname in _listdir(kdir):
+            d = kdir / dname
+            if dname.startswith("."):
                 continue
-            p = kdir / name
-            m = _ENTRY_RE.match(name)
-            if m is None:
-                stray.append(Problem(kind, name, p, "not a run entry (expected <run_id>.ok or <run_id>.failed)",
-                                     entry=False))
-            elif not p.is_dir():
-                stray.append(Problem(kind, name, p, "is a file, not a run directory", m.group(1)))
-            elif not (p / "summary.parquet").is_file():
-                stray.append(Problem(kind, name, p, "has no summary.parquet", m.group(1)))
+            if not d.is_dir():
+                out.stray.append(Problem(kind, dname, d, "is a file, not a table's directory (a dataset of "
+                                                         "<run_id>.parquet files)", entry=False))
+                continue
+            if dname != SUMMARY and not _TABLE_RE.match(dname):
+                out.stray.append(Problem(kind, dname, d, "is not a table's directory (not a table name)",
+                                         entry=False))
+                continue
+            found: dict[str, Path] = {}
+            for name in _listdir(d):
+                p = d / name
+                if name.startswith("."):
+                    if _HIDDEN_RE.match(name):
+                        out.hidden.append(p)
+                    continue
+                m = _FILE_RE.match(name)
+                if m is None:
+                    out.stray.append(Problem(kind, f"{dname}/{name}", p, "is not a run's file (expected "
+                                                                         "<run_id>.parquet)", entry=False))
+                elif not p.is_file():
+                    out.stray.append(Problem(kind, f"{dname}/{name}", p, "is not a file", entry=False))
+                else:
+                    found[m.group(1)] = p
+            if dname == SUMMARY:
+                out.summaries = found
             else:
-                entries.append(Entry(kind, m.group(1), m.group(2), p))
-        return entries, stray
+                out.tables[dname] = found
+        return out
 
     def entries(self, kind: str | None = None) -> list[Entry]:
-        """Visible run entries with a summary file, optionally of one kind (directory listing
-        only; see :meth:`good_entries` for the complete ones)."""
+        """Stored runs (summary files), optionally of one kind, with the status their footers give
+        (see :meth:`good_entries` for the complete ones)."""
+        self.require_current()
         out = []
         for k in ([kind] if kind is not None else self.kinds()):
-            out += self._listing(k)[0]
+            for rid, path in sorted(self._files(k).summaries.items()):
+                got = _footer(path)
+                status = "" if isinstance(got, str) else (_meta(got[0], STATUS_KEY) or "")
+                out.append(Entry(k, rid, status, path))
         return out
 
     def good_entries(self, kind: str) -> list[Entry]:
         """The complete entries of ``kind`` (checked like a sweep checks them: each file's
-        footer or magic bytes, the tables present); bad ones are warned about."""
+        footer, the tables present and of the same write); bad ones are warned about."""
+        self.require_current()
         good, problems = self._scan(kind, level="plan")
         self._report(problems)
         return good
 
     def existing(self, kind: str | None = None) -> dict[str, str]:
-        """``{run_id: status}`` of the run entries, for planning. An entry that is not complete
-        (unreadable or mistyped summary, a table it was written with missing or not Parquet) maps to
-        ``failed``, so that a sweep recomputes the run and replaces it; such entries are kept in
-        :attr:`plan_problems`. Reads each summary's footer and each table's magic bytes."""
-        out: dict[str, str] = {}
+        """``{run_id: status}`` of the stored runs, for planning. A run that is not complete
+        (unreadable or mistyped summary, a table it was written with missing, unreadable or of
+        another write) maps to ``failed``, so that a sweep recomputes the run and replaces it;
+        such entries are kept in :attr:`plan_problems`. Reads each file's footer. A version-1
+        store (not yet migrated, e.g. for ``--dry-run``) is planned from its entries' names."""
         self.plan_problems = []
+        if self.layout_version() == 1:
+            return self._existing_v1(kind)
+        out: dict[str, str] = {}
         for k in ([kind] if kind is not None else self.kinds()):
             good, problems = self._scan(k, level="plan")
-            ok = {e.run_id for e in good if e.status == "ok"}
             for e in good:
-                out[e.run_id] = "ok" if e.run_id in ok else e.status
+                out[e.run_id] = e.status
             for p in problems:
-                if p.run_id is not None and p.run_id not in ok:
+                if p.run_id is not None:
                     out[p.run_id] = "failed"
                     self.plan_problems.append(p)
+        return out
+
+    def _existing_v1(self, kind: str | None) -> dict[str, str]:
+        out: dict[str, str] = {}
+        kinds = [kind] if kind is not None else [n for n in _listdir(self.v1_runs_dir) if not n.startswith(".")]
+        for k in kinds:
+            kdir = self.v1_runs_dir / k
+            for name in _listdir(kdir):
+                m = _V1_ENTRY_RE.match(name)
+                if m and (kdir / name / "summary.parquet").is_file():
+                    rid, st = m.groups()
+                    out[rid] = "ok" if "ok" in (st, out.get(rid)) else st
         return out
 
     # ---- checking entries --------------------------------------------------------------------
     def _scan(self, kind: str, status: str | None = None, *, level: str = "read"
               ) -> tuple[list[Entry], list[Problem]] | tuple[list[tuple[Entry, pa.Table]], list[Problem]]:
-        """The complete entries of ``kind`` (with ``status``) and the problems of the others.
+        """The complete runs of ``kind`` (with ``status``) and the problems of the others.
 
-        ``level``: ``plan`` reads each summary's footer and checks the tables' magic bytes;
-        ``read`` reads each summary and checks the tables' footers (returns ``(entry, summary
-        table)`` pairs); ``deep`` also reads every table in full and casts it to its schema."""
+        ``level``: ``plan`` reads each file's footer; ``read`` reads each summary and the tables'
+        footers (returns ``(entry, summary table)`` pairs); ``deep`` also reads every table in
+        full and casts it to its schema."""
         view = _KindView(kind)
-        entries, stray = self._listing(kind)
-        problems = [p for p in stray if p.entry and (status is None or p.name.endswith("." + status))]
-        ok_ids = {e.run_id for e in entries if e.status == "ok"}
-        chosen = []
-        for e in entries:
-            if status is not None and e.status != status:
-                continue
-            if e.status == "failed" and e.run_id in ok_ids:
-                problems.append(_problem(e, f"duplicate: {e.run_id}.ok is stored too (readers use the .ok entry)"))
+        files = self._files(kind)
+        problems: list[Problem] = []
+        # the summaries: schema, metadata (status, write token, tables), one row of this run
+        heads: dict[str, tuple[pa.Schema, Any]] = {}
+        ids = sorted(files.summaries)
+        paths = [files.summaries[r] for r in ids]
+        got_all = ([_footer(p) for p in paths] if level == "plan" else _read_many_safe(paths))
+        for rid, path, got in zip(ids, paths, got_all):
+            if isinstance(got, str):
+                problems.append(_problem(kind, rid, path, f"the summary {got}"))
+            elif isinstance(got, Exception):
+                problems.append(_problem(kind, rid, path, _unreadable("the summary", got)))
             else:
-                chosen.append(e)
-        # the summaries: schema, one row of this run, the tables it was written with
-        heads: dict[Path, tuple[pa.Schema, Any]] = {}
-        if level == "plan":
-            for e in chosen:
-                got = _footer(e.path / "summary.parquet")
-                if isinstance(got, str):
-                    problems.append(_problem(e, f"summary.parquet {got}"))
-                else:
-                    heads[e.path] = got
-        else:
-            for e, got in zip(chosen, _read_many_safe([e.path / "summary.parquet" for e in chosen])):
-                if isinstance(got, Exception):
-                    problems.append(_problem(e, _unreadable("summary.parquet", got)))
-                else:
-                    heads[e.path] = (got.schema, got)
+                heads[rid] = got if level == "plan" else (got.schema, got)
+        chosen: list[Entry] = []
+        tokens: dict[str, str] = {}
+        manifests: dict[str, list[str]] = {}
+        for rid in ids:
+            if rid not in heads:
+                continue
+            schema = heads[rid][0]
+            st, token, manifest = _meta(schema, STATUS_KEY), _meta(schema, WRITE_KEY), _manifest(schema)
+            if st not in STATUSES or not token or manifest is None:
+                problems.append(_problem(kind, rid, files.summaries[rid],
+                                         "the summary lacks the store's metadata (status, write token, tables "
+                                         "written): it was not written by this store"))
+                continue
+            if status is not None and st != status:
+                continue
+            chosen.append(Entry(kind, rid, st, files.summaries[rid]))
+            tokens[rid], manifests[rid] = token, manifest
         votes = _vote([s for s, _ in heads.values()])
         good: list[Entry] = []
         for e in chosen:
-            if e.path not in heads:
-                continue
-            schema, body = heads[e.path]
+            schema, body = heads[e.run_id]
             what = _summary_problem(schema, view, votes) or (
                 _row_problem(body, e) if isinstance(body, pa.Table) else
-                (f"summary.parquet has {body} rows, expected 1" if body != 1 else None))
+                (f"the summary has {body} rows, expected 1" if body != 1 else None))
             if what:
-                problems.append(_problem(e, what))
+                problems.append(_problem(kind, e.run_id, e.path, what))
             else:
                 good.append(e)
-        # the extra tables of the ok entries: present, then Parquet with the right columns
-        fallback = None
-        wanted: dict[Path, list[str]] = {}
+        # the tables each run lists: present, of the same write, then Parquet with the right columns
+        bad: dict[str, str] = {}
+        table_schemas: dict[str, dict[str, Any]] = {}
         for e in good:
-            if e.status != "ok":
-                continue
-            manifest = _manifest(heads[e.path][0])
-            if manifest is None and not view.loaded and fallback is None:
-                fallback = _fallback_tables(self, [x for x in good if x.status == "ok"], heads)
-            names = manifest if manifest is not None else sorted(view.tables) if view.loaded else fallback
-            wanted[e.path] = list(names)
-        bad: dict[Path, str] = {}
-        table_schemas: dict[str, dict[Path, Any]] = {}
-        for e in good:
-            for name in wanted.get(e.path, ()):
-                path = e.path / f"{name}.parquet"
-                if not path.is_file():
-                    bad.setdefault(e.path, f"{name}.parquet is missing (the run's tables are incomplete)")
+            for name in manifests[e.run_id]:
+                path = files.tables.get(name, {}).get(e.run_id)
+                if path is None:
+                    bad.setdefault(e.run_id, f"the {name} table is missing (the run's tables are incomplete)")
                     continue
                 if level == "plan":
-                    what = _magic(path)
-                    if what:
-                        bad.setdefault(e.path, f"{name}.parquet {what}")
-                    continue
-                got = _read_safe(path) if level == "deep" else _schema_safe(path)
-                if isinstance(got, Exception):
-                    bad.setdefault(e.path, _unreadable(f"{name}.parquet", got))
+                    got = _footer(path)
+                    if isinstance(got, str):
+                        bad.setdefault(e.run_id, f"the {name} table {got}")
+                        continue
+                    got = got[0]
                 else:
-                    table_schemas.setdefault(name, {})[e.path] = got
-        for name, files in table_schemas.items():
-            ref = view.table(name) or _reference_schema([g.schema if isinstance(g, pa.Table) else g
-                                                         for g in files.values()])
-            for path, got in files.items():
-                if path in bad:
+                    got = _read_safe(path) if level == "deep" else _schema_safe(path)
+                    if isinstance(got, Exception):
+                        bad.setdefault(e.run_id, _unreadable(f"the {name} table", got))
+                        continue
+                theirs = _meta(got.schema if isinstance(got, pa.Table) else got, WRITE_KEY)
+                if theirs != tokens[e.run_id]:
+                    bad.setdefault(e.run_id, f"the {name} table is of another write than the summary (write token "
+                                             f"{theirs!r}, the summary's {tokens[e.run_id]!r})")
                     continue
-                what = _table_problem(name, got, ref, path.name.split(".")[0])
+                if level != "plan":
+                    table_schemas.setdefault(name, {})[e.run_id] = got
+        for name, found in table_schemas.items():
+            ref = view.table(name) or _reference_schema([g.schema if isinstance(g, pa.Table) else g
+                                                         for g in found.values()])
+            for rid, got in found.items():
+                if rid in bad:
+                    continue
+                what = _table_problem(name, got, ref, rid)
                 if what is None and isinstance(got, pa.Table):
                     try:
                         _conform(got, ref)
                     except (pa.ArrowException, ValueError, TypeError) as exc:
-                        what = f"{name}.parquet does not cast to its schema ({_short(exc)})"
+                        what = f"the {name} table does not cast to its schema ({_short(exc)})"
                 if what:
-                    bad[path] = what
+                    bad[rid] = what
         for e in good:
-            if e.path in bad:
-                problems.append(_problem(e, bad[e.path]))
-        good = [e for e in good if e.path not in bad]
+            if e.run_id in bad:
+                problems.append(_problem(kind, e.run_id, e.path, bad[e.run_id]))
+        good = [e for e in good if e.run_id not in bad]
         if level == "deep":   # every summary cast to the schema it is read with
-            schema = self._summary_schema_for(kind, [heads[e.path][0] for e in good])
+            schema = self._summary_schema_for(kind, [heads[e.run_id][0] for e in good])
             for e in list(good):
                 try:
-                    _conform(heads[e.path][1], schema)
+                    _conform(heads[e.run_id][1], schema)
                 except (pa.ArrowException, ValueError, TypeError) as exc:
-                    problems.append(_problem(e, f"summary.parquet does not cast to the store's schema "
-                                                f"({_short(exc)})"))
+                    problems.append(_problem(kind, e.run_id, e.path, f"the summary does not cast to the store's "
+                                                                     f"schema ({_short(exc)})"))
                     good.remove(e)
-        # an entry replaced (or quarantined) while we read it is not a problem: it is gone
-        problems = [p for p in problems if not p.entry or p.path.exists() or p.path.is_symlink()]
+        # a run replaced (or quarantined) while we read it is not a problem: it is gone
+        problems = [p for p in problems if not p.entry or _exists(p.path)]
         for e in good:
             self._verdicts[_key(e.path)] = None
         for p in problems:
@@ -492,7 +655,7 @@ class RunStore:
                 self._verdicts[_key(p.path)] = p
         if level == "plan":
             return good, problems
-        return [(e, heads[e.path][1]) for e in good], problems
+        return [(e, heads[e.run_id][1]) for e in good], problems
 
     def _report(self, problems: Iterable[Problem]) -> None:
         for p in problems:
@@ -502,51 +665,68 @@ class RunStore:
             if key in self._warned:
                 continue
             self._warned.add(key)
-            self.warn(f"store {self.root}: skipped {p.where}: {p.what}; {REPAIR_HINT}")
+            self.warn(f"store {self.root}: skipped {p.kind} run {p.name}: {p.what}; {REPAIR_HINT}")
+
+    def _orphans(self, kind: str, files: _KindFiles) -> list[Problem]:
+        """Table files no stored run lists: of a run without a summary (a write killed before its
+        summary), or not among the tables its summary lists. Generic readers see their rows."""
+        out = []
+        manifests: dict[str, list[str] | None] = {}
+        for name, found in sorted(files.tables.items()):
+            for rid, path in sorted(found.items()):
+                if rid in files.summaries and rid not in manifests:
+                    got = _footer(files.summaries[rid])
+                    manifests[rid] = None if isinstance(got, str) else _manifest(got[0])
+                if rid not in files.summaries:
+                    why = "a table of no stored run (a write interrupted before its summary)"
+                elif manifests[rid] is not None and name not in manifests[rid]:
+                    why = "a table its run's summary does not list"
+                else:
+                    continue
+                out.append(Problem(kind, f"{name}/{rid}.parquet", path, f"{why}: pandas, Polars and DuckDB read "
+                                   f"its rows; the next sweep removes it", rid, entry=False))
+        return out
 
     def check(self, *, repair: bool = False, now: datetime | None = None) -> CheckReport:
         """Verify the whole store (``monostress db check``): ``STORE.json`` has the right format and
-        a known schema version; every visible entry under ``runs/`` is a run entry whose files
-        all read, in full, with the declared schema (one summary row of that run id, status and
-        kind; every table it was written with, of that run id); no run id has two entries. With
-        ``repair``, every bad entry is moved to ``quarantine/<UTC time>/<kind>/`` (the next sweep
-        recomputes those runs) and a missing ``STORE.json`` is written; a bad ``STORE.json`` is
-        never rewritten (it may not be a monostress store). Raises :class:`InputError` if there
-        is no store at all, or (with ``repair``) if a sweep holds the store."""
+        a known schema version; every run's files all read, in full, with the declared schema
+        (one summary row of that run id, status and kind; every table it was written with, of the
+        same write and of that run id); no stray names or orphaned tables in the datasets. With
+        ``repair``, every bad run's files and every stray or orphaned file are moved to
+        ``quarantine/<UTC time>/`` (the next sweep recomputes those runs) and a missing
+        ``STORE.json`` is written; a bad ``STORE.json`` is never rewritten (it may not be a
+        monostress store). Raises :class:`InputError` if there is no store at all, if it is in
+        the version-1 layout (migrate it first) or (with ``repair``) if a sweep holds the store."""
         self.check_location()
         meta = self.root / "STORE.json"
-        if not self.exists() or not (meta.exists() or meta.is_symlink() or self.runs_dir.is_dir()):
+        if not self.exists() or not (_exists(meta) or self.kinds() or self.v1_runs_dir.is_dir()):
             raise InputError(f"--store: no run store at {self.root}")
         report = CheckReport(self.root)
         running = self._sweep_running()
         if running:
-            report.notes.append(f"a sweep (pid {running}) is writing to the store: entries being written are "
+            report.notes.append(f"a sweep (pid {running}) is writing to the store: runs being written are "
                                 f"hidden and not checked")
-        meta_ok = True
+        meta_ok, info = True, None
         try:
-            if self.read_meta() is None:
-                report.problems.append(Problem("", "STORE.json", meta, "is missing", entry=False))
+            info = self.read_meta()
         except InputError as exc:
-            report.problems.append(Problem("", "STORE.json", self.root / "STORE.json",
-                                           str(exc).replace(f"store {self.root}: ", ""), entry=False))
+            report.problems.append(Problem("", "STORE.json", meta, str(exc).replace(f"store {self.root}: ", ""),
+                                           entry=False))
             meta_ok = False
-        if self.runs_dir.is_dir():
-            for p in sorted(self.runs_dir.iterdir()):
-                if p.name.startswith("."):
-                    continue
-                if not p.is_dir():
-                    report.problems.append(Problem("", f"runs/{p.name}", p, "is a file, not a kind directory",
-                                                   entry=False))
+        if meta_ok:
+            self.require_current()   # a version-1 store: one line, migrate it first
+            if info is None:
+                report.problems.append(Problem("", "STORE.json", meta, "is missing", entry=False))
         for k in self.kinds():
             report.kinds += 1
-            entries, stray = self._listing(k)
-            report.entries += len(entries)
+            files = self._files(k)
+            report.entries += len(files.summaries)
             good, problems = self._scan(k, level="deep")
-            report.problems += [p for p in stray if not p.entry] + problems
-            kdir = self.runs_dir / k
-            for p in sorted(kdir.iterdir()) if not running else ():
-                if p.name.startswith((".tmp-", ".old-")):
-                    report.notes.append(f"runs/{k}/{p.name}: left by an interrupted write (the next sweep "
+            report.problems += files.stray + problems
+            if not running:
+                report.problems += self._orphans(k, files)
+                for p in files.hidden:
+                    report.notes.append(f"{p.relative_to(self.root)}: left by an interrupted write (the next sweep "
                                         f"cleans it up)")
         ck = self.root / "checkpoints"
         if ck.is_dir():
@@ -561,6 +741,16 @@ class RunStore:
             self._repair(report, meta_ok, now)
         return report
 
+    def _run_files(self, kind: str, run_id: str) -> list[Path]:
+        """Every file of a run: its summary and its file in every table of the kind."""
+        kdir = self.root / kind
+        out = []
+        for dname in _listdir(kdir):
+            p = kdir / dname / f"{run_id}.parquet"
+            if not dname.startswith(".") and _exists(p):
+                out.append(p)
+        return out
+
     def _repair(self, report: CheckReport, meta_ok: bool, now: datetime | None) -> None:
         from .provenance import utc_now
 
@@ -569,22 +759,28 @@ class RunStore:
                                      "version reads; fix or replace it first")
             return
         stamp = (now or utc_now()).strftime("%Y%m%dT%H%M%S.%fZ")
+        base = self.root / QUARANTINE / stamp
         with self._flock():
+            touched: set[Path] = set()
             for p in report.problems:
                 if p.name == "STORE.json" and not p.kind:
                     self._write_meta()
                     report.repaired.append(f"wrote STORE.json ({FORMAT}, schema version {SCHEMA_VERSION})")
                     continue
-                rel = p.path.relative_to(self.runs_dir)
-                dest = self.root / QUARANTINE / stamp / rel
+                paths = self._run_files(p.kind, p.run_id) if p.entry else [p.path]
                 try:
-                    dest.parent.mkdir(parents=True, exist_ok=True)
-                    os.rename(p.path, dest)
+                    for src in paths:
+                        dest = base / src.relative_to(self.root)
+                        dest.parent.mkdir(parents=True, exist_ok=True)
+                        os.rename(src, dest)
+                        touched.add(src.parent)
                 except OSError as exc:
                     report.unrepaired.append(f"{p.where}: could not be moved ({exc.strerror or exc})")
                     continue
-                report.repaired.append(f"moved {p.where} to {dest.relative_to(self.root)}")
-            for d in {self.runs_dir / p.kind for p in report.problems if p.kind}:
+                files = f" ({len(paths)} files)" if len(paths) > 1 else ""
+                dest = base / (p.kind if p.entry else p.path.relative_to(self.root))
+                report.repaired.append(f"moved {p.where}{files} to {dest.relative_to(self.root)}")
+            for d in touched:
                 _fsync(d)
 
     # ---- locking and recovery ----------------------------------------------------------------
@@ -610,7 +806,10 @@ class RunStore:
 
     @contextmanager
     def _flock(self):
-        """Hold the lock file's flock (without initialising the store)."""
+        """Hold the lock file's flock (without initialising the store); re-entrant in this object."""
+        if self._locked:
+            yield self
+            return
         path = self.root / ".lock"
         if path.is_dir():
             raise InputError(f"store {self.root}: .lock is a directory, not the store's lock file; remove it "
@@ -634,47 +833,37 @@ class RunStore:
                                      f"wait for it to finish or use another --store") from None
             os.ftruncate(fd, 0)
             os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
-            yield self
+            self._locked = True
+            try:
+                yield self
+            finally:
+                self._locked = False
         finally:
             os.close(fd)
 
     @contextmanager
     def lock(self):
-        """Hold the store's write lock (one sweep at a time); released by the kernel on a crash."""
-        self._init()
+        """Hold the store's write lock (one sweep at a time; released by the kernel on a crash).
+        A version-1 store is migrated first."""
+        self.check_version()
+        self.root.mkdir(parents=True, exist_ok=True)
         with self._flock():
+            self._init()
             yield self
 
     def recover(self) -> dict[str, int]:
-        """Clean up after a crash: remove ``.tmp-*`` directories, restore an ``.old-*`` entry that
-        has no visible successor, remove the other ``.old-*``, and remove checkpoint ``*.tmp``
-        files whose writer (the pid in the name) is gone. Call with the lock held."""
+        """Clean up after a crash (call with the lock held): remove ``.tmp-*`` files and tables
+        without a summary (``tmp_removed``: the interrupted writes, counted by run); restore the
+        ``.old-*`` files of a run whose replacement has no summary (``old_restored``), remove the
+        other ``.old-*`` (``old_removed``); remove checkpoint ``*.tmp`` files whose writer (the
+        pid in the name) is gone."""
         from .checkpoints import remove_stale_tmp
 
         counts = {"tmp_removed": 0, "old_restored": 0, "old_removed": 0, "checkpoint_tmp_removed": 0}
         counts["checkpoint_tmp_removed"] = len(remove_stale_tmp(self.root))
-        if not self.runs_dir.is_dir():
+        if self.layout_version() == 1:   # the migration recovers version-1 entries
             return counts
-        for kdir in self.runs_dir.iterdir():
-            if not kdir.is_dir() or kdir.name.startswith("."):
-                continue
-            for p in sorted(kdir.iterdir()):
-                if p.name.startswith(".tmp-"):
-                    shutil.rmtree(p, ignore_errors=True)
-                    counts["tmp_removed"] += 1
-            visible = {e.run_id for e in self.entries(kdir.name)}
-            for p in sorted(kdir.iterdir()):
-                if not p.name.startswith(".old-"):
-                    continue
-                original = p.name.rsplit("-", 1)[-1]  # .old-<pid>-<hex>-<run_id>.<status>
-                m = _ENTRY_RE.match(original)
-                if m and m.group(1) not in visible and (p / "summary.parquet").is_file():
-                    os.rename(p, kdir / original)
-                    visible.add(m.group(1))
-                    counts["old_restored"] += 1
-                else:
-                    _remove(p)
-                    counts["old_removed"] += 1
+        self._recover_datasets(counts)
         for p in self.root.glob(".STORE.json.*.tmp"):
             p.unlink(missing_ok=True)
         if self.sweeps_dir.is_dir():
@@ -682,46 +871,359 @@ class RunStore:
                 p.unlink(missing_ok=True)
         return counts
 
+    def _recover_datasets(self, counts: dict[str, int]) -> None:
+        """:meth:`recover` of the datasets (also run by a migration resuming a killed one)."""
+        for kind in self.kinds():
+            files = self._files(kind)
+            unfinished: set[str] = set()
+            olds: dict[tuple[str, str], list[Path]] = {}   # (token, run id) -> .old-* files
+            for p in files.hidden:
+                what, token, rid = _HIDDEN_RE.match(p.name).groups()
+                if what == "tmp":
+                    _remove(p)
+                    unfinished.add(rid)
+                else:
+                    olds.setdefault((token, rid), []).append(p)
+            summaries = files.summaries
+            for (token, rid), paths in sorted(olds.items()):
+                old_summary = next((p for p in paths if p.parent.name == SUMMARY), None)
+                if old_summary is not None and rid not in summaries:
+                    self._restore(kind, rid, old_summary, paths)
+                    summaries[rid] = old_summary.parent / f"{rid}.parquet"
+                    counts["old_restored"] += 1
+                else:
+                    for p in sorted(paths, key=lambda p: p.parent.name == SUMMARY):   # the summary last
+                        _remove(p)
+                    counts["old_removed"] += 1
+            for name, found in files.tables.items():
+                for rid, path in found.items():
+                    if rid not in summaries and _exists(path):   # a write killed before its summary
+                        _remove(path)
+                        unfinished.add(rid)
+            counts["tmp_removed"] += len(unfinished)
+            for d in [self.root / kind / n for n in _listdir(self.root / kind)]:
+                _fsync(d)
+
+    def _restore(self, kind: str, run_id: str, old_summary: Path, olds: Sequence[Path]) -> None:
+        """Put back the run a crashed write was replacing: its ``.old-*`` tables over whatever the
+        new write renamed in, the new write's other tables removed, then its summary."""
+        got = _footer(old_summary)
+        token = None if isinstance(got, str) else _meta(got[0], WRITE_KEY)
+        kdir = self.root / kind
+        by_dir = {p.parent.name: p for p in olds}
+        for dname in _listdir(kdir):
+            if dname == SUMMARY or dname.startswith("."):
+                continue
+            cur = kdir / dname / f"{run_id}.parquet"
+            if dname in by_dir:
+                os.replace(by_dir[dname], cur)
+            elif _exists(cur):
+                theirs = _footer(cur)
+                if isinstance(theirs, str) or _meta(theirs[0], WRITE_KEY) != token:
+                    _remove(cur)
+            _fsync(kdir / dname)
+        os.rename(old_summary, kdir / SUMMARY / f"{run_id}.parquet")
+        _fsync(kdir / SUMMARY)
+
+    # ---- migration ---------------------------------------------------------------------------
+    def migrate(self, *, now: datetime | None = None) -> MigrationReport:
+        """Convert a version-1 store to this layout, under the store's lock (refused, an
+        :class:`InputError`, while a sweep holds it). Each complete run is written in the new
+        layout (its values, ``prov.*`` included, unchanged), then its old directory removed; an
+        old entry that is not a complete run (unreadable, a table missing, a duplicate ``.failed``
+        of an ``.ok`` run, a stray name) is moved to ``quarantine/<UTC time>/runs/...``; finally
+        ``STORE.json`` says version 2. Killed at any point, nothing is lost and the next call (or
+        sweep) completes it. A store already in this layout: nothing to do."""
+        self.check_version()
+        report = MigrationReport(self.root)
+        if self.layout_version() != 1:
+            return report
+        report.needed = True
+        with self._flock():
+            self._migrate_locked(report, now)
+        bits = ", ".join(f"{n} {k}" for k, n in sorted(report.runs.items())) or "no runs"
+        aside = (f"; {len(report.set_aside)} incomplete entries set aside in "
+                 f"{report.quarantine.relative_to(self.root)}" if report.set_aside else "")
+        self.note(f"store {self.root}: converted from layout version 1 to {SCHEMA_VERSION} ({bits}{aside})")
+        return report
+
+    def _migrate_locked(self, report: MigrationReport, now: datetime | None) -> None:
+        from .provenance import utc_now
+
+        v1 = self.v1_runs_dir
+        stamp = (now or utc_now()).strftime("%Y%m%dT%H%M%S.%fZ")
+        report.quarantine = self.root / QUARANTINE / stamp
+        self._recover_datasets({"tmp_removed": 0, "old_restored": 0, "old_removed": 0})   # a killed migration's
+        for p in self.root.glob(".STORE.json.*.tmp"):
+            p.unlink(missing_ok=True)
+        if v1.is_dir():
+            self._recover_v1()
+            for name in _listdir(v1):
+                p = v1 / name
+                if name.startswith("."):
+                    _remove(p)
+                elif not p.is_dir() or name in RESERVED or not _KIND_RE.match(name):
+                    self._set_aside(report, p, "not a kind's directory")
+                else:
+                    self._migrate_kind(name, report)
+            left = [f"runs/{k}/{n}" for k in _listdir(v1) for n in _listdir(v1 / k) if not n.startswith(".")]
+            if left:   # never reached: every entry is converted or set aside
+                raise RuntimeError(f"store {self.root}: migration left {', '.join(left[:3])} in runs/")
+            shutil.rmtree(v1)
+        for kind in self.kinds():   # a resumed migration may have written two schemas
+            for dname in [SUMMARY, *sorted(self._files(kind).tables)]:
+                self._dataset_schema(kind, dname, None, None)
+        self._write_meta()
+        self._schemas.clear()
+
+    def _set_aside(self, report: MigrationReport, path: Path, why: str) -> None:
+        dest = report.quarantine / path.relative_to(self.root)
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        os.rename(path, dest)
+        report.set_aside.append(f"{path.relative_to(self.root)}: {why}")
+
+    def _recover_v1(self) -> None:
+        """The version-1 recovery: ``.tmp-*`` entries removed, an ``.old-*`` entry whose run has
+        no visible entry (a crash between the two renames) restored, other ``.old-*`` removed."""
+        for kdir in sorted(p for p in self.v1_runs_dir.iterdir() if p.is_dir() and not p.name.startswith(".")):
+            for p in sorted(kdir.iterdir()):
+                if p.name.startswith(".tmp-"):
+                    _remove(p)
+            visible = {m.group(1) for m in map(_V1_ENTRY_RE.match, os.listdir(kdir)) if m}
+            for p in sorted(kdir.iterdir()):
+                if not p.name.startswith(".old-"):
+                    continue
+                original = p.name.rsplit("-", 1)[-1]  # .old-<pid>-<hex>-<run_id>.<status>
+                m = _V1_ENTRY_RE.match(original)
+                if m and m.group(1) not in visible and (p / "summary.parquet").is_file():
+                    os.rename(p, kdir / original)
+                    visible.add(m.group(1))
+                else:
+                    _remove(p)
+
+    def _migrate_kind(self, kind: str, report: MigrationReport) -> None:
+        kdir = self.v1_runs_dir / kind
+        view = _KindView(kind)
+        entries: dict[str, tuple[str, Path]] = {}
+        for name in _listdir(kdir):
+            p = kdir / name
+            m = _V1_ENTRY_RE.match(name)
+            if name.startswith("."):
+                _remove(p)
+            elif m is None or not p.is_dir():
+                self._set_aside(report, p, "not a run entry")
+            elif not (p / "summary.parquet").is_file():
+                self._set_aside(report, p, "has no summary.parquet")
+            else:
+                rid, st = m.groups()
+                if rid in entries and entries[rid][0] == "ok":
+                    self._set_aside(report, p, f"duplicate of {rid}.ok")
+                elif rid in entries:   # .failed sorts before .ok: the ok entry wins
+                    self._set_aside(report, entries[rid][1], f"duplicate of {rid}.ok")
+                    entries[rid] = (st, p)
+                else:
+                    entries[rid] = (st, p)
+        # read every entry (summary and tables), checked as the version-1 reader checked them
+        runs: dict[str, tuple[str, pa.Table, dict[str, pa.Table]]] = {}
+        for rid, (st, p) in sorted(entries.items()):
+            got = _read_safe(p / "summary.parquet")
+            why = None
+            if isinstance(got, Exception):
+                why = _unreadable("summary.parquet", got)
+            else:
+                why = _row_problem(got, Entry(kind, rid, st, p))
+            tables: dict[str, pa.Table] = {}
+            if why is None:
+                listed = _manifest(got.schema)
+                if listed is None:   # written before summaries listed their tables
+                    present = {n[:-len(".parquet")] for n in os.listdir(p)
+                               if n.endswith(".parquet") and n != "summary.parquet"}
+                    listed = sorted(present | (set(view.tables) if view.loaded and st == "ok" else set()))
+                for name in listed:
+                    tp = p / f"{name}.parquet"
+                    t = _read_safe(tp) if tp.is_file() else None
+                    if t is None:
+                        why = f"{name}.parquet is missing"
+                    elif isinstance(t, Exception):
+                        why = _unreadable(f"{name}.parquet", t)
+                    elif not _TABLE_RE.match(name) or name == SUMMARY:
+                        why = f"{name}.parquet is not a table name"
+                    else:
+                        why = _table_problem(name, t, view.table(name) or t.schema, rid)
+                        tables[name] = t
+                    if why:
+                        break
+            if why:
+                self._set_aside(report, p, why)
+            else:
+                runs[rid] = (st, got, tables)
+        if not runs:
+            return
+        summary_schema_ = self._summary_schema_for(kind, [t.schema for _, t, _ in runs.values()])
+        names = sorted({n for _, _, ts in runs.values() for n in ts})
+        table_schemas = {n: _table_union(n, view.table(n), [ts[n].schema for _, _, ts in runs.values() if n in ts])
+                         for n in names}
+        for rid, (st, summary, tables) in sorted(runs.items()):
+            p = entries[rid][1]
+            try:
+                files = {n: _conform(t, table_schemas[n]) for n, t in tables.items()}
+                files[SUMMARY] = _conform(summary, summary_schema_)
+            except (pa.ArrowException, ValueError, TypeError) as exc:
+                self._set_aside(report, p, f"does not cast to the store's schema ({_short(exc)})")
+                continue
+            token = secrets.token_hex(8)
+            self._commit(kind, rid, _stamped(files, token, st), token)
+            shutil.rmtree(p)
+            report.runs[kind] = report.runs.get(kind, 0) + 1
+        _fsync(kdir)
+
     # ---- writing -----------------------------------------------------------------------------
     def write_run(self, rec: RunRecord, kind: Kind | None = None) -> Path:
-        """Write one run atomically, replacing any entry of the same run id. Returns its path.
-        An ``OSError`` (disk full, read-only) leaves the store as it was."""
+        """Write one run atomically (module docstring), replacing any stored run of the same run
+        id. Returns the summary's path. An ``OSError`` (disk full, read-only) leaves the store as
+        it was."""
         if rec.status not in STATUSES:
             raise ValueError(f"status must be one of {STATUSES}, got {rec.status!r}")
         if not re.fullmatch(r"[0-9a-f]{32}", rec.run_id):
             raise ValueError(f"not a run id: {rec.run_id!r}")
+        if not _KIND_RE.match(rec.kind) or rec.kind in RESERVED:
+            raise ValueError(f"kind {rec.kind!r} cannot be a directory of the store (letters, digits, _ . -; "
+                             f"not one of {', '.join(sorted(RESERVED))})")
         self._init()
-        kdir = self.runs_dir / rec.kind
-        kdir.mkdir(parents=True, exist_ok=True)
-        token = f"{os.getpid()}-{secrets.token_hex(4)}"
-        tmp = kdir / f".tmp-{token}"
-        tmp.mkdir()
+        files = self._tables_of(rec, kind)
+        for name, table in list(files.items()):   # every file of a dataset: the dataset's one schema
+            files[name] = _conform(table, self._dataset_schema(rec.kind, name, table.schema, kind))
+        token = secrets.token_hex(8)
+        path = self._commit(rec.kind, rec.run_id, _stamped(files, token, rec.status), token)
+        for name in files:
+            self._note_written(rec.kind, name)
+        return path
+
+    def _commit(self, kind: str, run_id: str, files: Mapping[str, pa.Table], token: str) -> Path:
+        """Put one run's files in place: each written to ``.tmp-<token>-<run_id>`` and flushed;
+        the run's current files moved to ``.old-<token>-<run_id>`` (summary first); the tables
+        renamed in, their directories flushed, then the summary; the ``.old-*`` removed. On an
+        exception before the summary is in, the run's previous files are put back."""
+        kdir = self.root / kind
+        final = kdir / SUMMARY / f"{run_id}.parquet"
+        tmps: dict[str, Path] = {}
         moved: list[tuple[Path, Path]] = []
-        final = kdir / f"{rec.run_id}.{rec.status}"
+        placed: list[Path] = []
+        done = False
         try:
-            for name, table in self._tables_of(rec, kind).items():
-                path = tmp / f"{name}.parquet"
-                pq.write_table(table, path)
-                _fsync(path)
-            _fsync(tmp)
-            for st in STATUSES:
-                old = kdir / f"{rec.run_id}.{st}"
-                if old.exists():
-                    dest = kdir / f".old-{token}-{old.name}"
-                    os.rename(old, dest)
-                    moved.append((old, dest))
-            os.rename(tmp, final)
-            _fsync(kdir)
+            for name in [n for n in files if n != SUMMARY] + [SUMMARY]:
+                d = kdir / name
+                d.mkdir(parents=True, exist_ok=True)
+                tmp = d / f".tmp-{token}-{run_id}"
+                tmps[name] = tmp
+                pq.write_table(files[name], tmp)
+                _fsync(tmp)
+            dirs = [SUMMARY] + [n for n in _listdir(kdir) if n != SUMMARY and not n.startswith(".")]
+            for dname in dirs:   # the run leaves: its summary first, so it is never half visible
+                cur = kdir / dname / f"{run_id}.parquet"
+                if _exists(cur):
+                    dest = kdir / dname / f".old-{token}-{run_id}"
+                    os.rename(cur, dest)
+                    moved.append((cur, dest))
+            for name, tmp in tmps.items():
+                if name != SUMMARY:
+                    dest = kdir / name / f"{run_id}.parquet"
+                    os.rename(tmp, dest)
+                    placed.append(dest)
+                    _fsync(kdir / name)
+            os.rename(tmps[SUMMARY], final)
+            done = True
+            _fsync(kdir / SUMMARY)
         except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            if not final.exists():
-                for old, dest in moved:
-                    os.rename(dest, old)
+            for tmp in tmps.values():
+                if _exists(tmp):
+                    _remove(tmp)
+            if not done:
+                for dest in placed:
+                    _remove(dest)
+                for cur, dest in reversed(moved):
+                    try:
+                        os.rename(dest, cur)
+                    except OSError:   # left for recover(): an .old-* whose run has no summary is restored
+                        pass
                 moved = []
             raise
-        for _, dest in moved:
+        for _, dest in sorted(moved, key=lambda m: m[1].parent.name == SUMMARY):   # the summary's last
             _remove(dest)
         return final
+
+    def _dataset_schema(self, kind: str, name: str, new: pa.Schema | None, kobj: Kind | None) -> pa.Schema | None:
+        """The one schema every file of ``kind``'s dataset ``name`` has, extended by the columns of
+        ``new`` (a file about to be written): the union of the files' columns, declared types first.
+        Files that do not have it (a new column, a type that was null everywhere, an interrupted
+        rewrite) are rewritten with it, each atomically. Cached while no other writer touches the
+        directory (its mtime)."""
+        d = self.dataset_dir(kind, name)
+        cached = self._schemas.get((kind, name))
+        footers: dict[Path, pa.Schema] | None = None
+        if cached is not None and cached[1] == _mtime(d):
+            current = cached[0]
+        else:   # read every footer
+            footers = {}
+            for p in self._dataset_files(kind, name).values():
+                got = _footer(p)
+                if not isinstance(got, str):
+                    footers[p] = got[0]
+            current = self._union(kind, name, list(footers.values()), kobj) if footers else None
+        union = self._union(kind, name, [s for s in (current, new) if s is not None], kobj)
+        if union is None:
+            return None
+        if footers is not None:
+            stale = [p for p, s in footers.items() if not s.equals(union, check_metadata=False)]
+        elif not union.equals(current, check_metadata=False):
+            stale = list(self._dataset_files(kind, name).values())
+        else:
+            stale = []
+        if stale:
+            self._rewrite(d, stale, union)
+        self._schemas[(kind, name)] = (union, _mtime(d))
+        return union
+
+    def _dataset_files(self, kind: str, name: str) -> dict[str, Path]:
+        files = self._files(kind)
+        return files.summaries if name == SUMMARY else files.tables.get(name, {})
+
+    def _union(self, kind: str, name: str, schemas: Sequence[pa.Schema], kobj: Kind | None) -> pa.Schema | None:
+        if not schemas:
+            return None
+        if name == SUMMARY:
+            return self._summary_schema_for(kind, schemas, kobj)
+        declared = kobj.tables.get(name) if kobj is not None else None
+        declared = _KindView(kind).table(name) if declared is None else extra_table_schema(declared, name)
+        return _table_union(name, declared, schemas)
+
+    def _rewrite(self, d: Path, paths: Sequence[Path], schema: pa.Schema) -> None:
+        """Rewrite each file with ``schema`` (to a temporary name, then renamed over it: its values
+        and its metadata kept). A file that does not read or cast is left alone (the checks report
+        it; a sweep replaces it)."""
+        for path in sorted(paths):
+            table = _read_safe(path)
+            if isinstance(table, Exception):
+                continue
+            try:
+                widened = _conform(table, schema)
+            except (pa.ArrowException, ValueError, TypeError):
+                continue
+            widened = widened.replace_schema_metadata({**(table.schema.metadata or {}), **(schema.metadata or {})})
+            tmp = d / f".tmp-{secrets.token_hex(8)}-{path.name[:32]}"
+            try:
+                pq.write_table(widened, tmp)
+                _fsync(tmp)
+                os.replace(tmp, path)
+            finally:
+                if _exists(tmp):
+                    _remove(tmp)
+        _fsync(d)
+
+    def _note_written(self, kind: str, name: str) -> None:
+        cached = self._schemas.get((kind, name))
+        if cached is not None:
+            self._schemas[(kind, name)] = (cached[0], _mtime(self.dataset_dir(kind, name)))
 
     def _tables_of(self, rec: RunRecord, kind: Kind | None) -> dict[str, pa.Table]:
         params = [(n, _arrow_type(v)) for n, v in rec.params.items()]
@@ -735,8 +1237,6 @@ class RunStore:
             except InputError:
                 pass
         schema = summary_schema(params, settings, list(rec.results))
-        # the manifest: the tables written with this run (a reader missing one knows it is incomplete)
-        schema = schema.with_metadata({**schema.metadata, MANIFEST_KEY: json.dumps(sorted(rec.tables)).encode()})
         row: dict[str, Any] = {
             "prov.run_id": rec.run_id, "prov.kind": rec.kind, "status": rec.status,
             **{f"param.{k}": v for k, v in rec.params.items()},
@@ -749,10 +1249,10 @@ class RunStore:
             key = f.name.removeprefix("prov.")
             if f.name.startswith("prov.") and key in rec.prov:
                 row[f.name] = rec.prov[key]
-        out = {"summary": pa.Table.from_pylist([row], schema=schema)}
+        out = {SUMMARY: pa.Table.from_pylist([row], schema=schema)}
         declared = dict(kind.tables) if kind is not None else {}
         for name, table in rec.tables.items():
-            if not _TABLE_RE.match(name) or name == "summary":
+            if not _TABLE_RE.match(name) or name == SUMMARY:
                 raise ValueError(f"bad table name {name!r}")
             if not isinstance(table, pa.Table):
                 table = pa.Table.from_pandas(table, preserve_index=False)
@@ -792,7 +1292,7 @@ class RunStore:
         are skipped, each with one warning."""
         import pandas as pd
 
-        self.check_version()
+        self.require_current()
         frames = []
         for k in ([kind] if kind is not None else self.kinds()):
             pairs, problems = self._scan(k, status, level="read")
@@ -806,8 +1306,8 @@ class RunStore:
                 try:
                     conformed.append(_conform(t, schema))
                 except (pa.ArrowException, ValueError, TypeError) as exc:
-                    self._report([_problem(e, f"summary.parquet does not cast to the store's schema "
-                                              f"({_short(exc)})")])
+                    self._report([_problem(k, e.run_id, e.path, f"the summary does not cast to the store's "
+                                                                f"schema ({_short(exc)})")])
             if not conformed:
                 continue
             table = pa.concat_tables(conformed)
@@ -831,19 +1331,33 @@ class RunStore:
             cols += [f"param.{n}" for n in view.params] + [f"setting.{n}" for n in view.settings]
         return list(dict.fromkeys(cols))
 
+    def complete_files(self, kind: str, table: str = SUMMARY) -> list[Path]:
+        """The files of ``kind``'s dataset ``table`` that belong to complete runs (every run for the
+        summary, ok runs for an extra table), as the readers choose them (bad ones warned about):
+        what ``monostress db --sql`` gives DuckDB."""
+        self.require_current()
+        good = self.good_entries(kind)
+        if table == SUMMARY:
+            return [e.path for e in good]
+        return [e.table_path(table) for e in good if e.status == "ok" and e.table_path(table).is_file()]
+
+    def tables(self, kind: str) -> list[str]:
+        """The extra tables stored for ``kind`` (its dataset directories other than the summary)."""
+        return sorted(self._files(kind).tables)
+
     def read_table(self, kind: str, table: str, run_ids: Iterable[str] | None = None,
                    status: str | None = "ok") -> pd.DataFrame:
         """An extra table (e.g. ``series``) of the complete runs of ``kind``, concatenated, with
         ``prov.run_id`` to join on the summary. A run whose file is unreadable or mistyped is
         skipped with one warning."""
         ids = None if run_ids is None else set(run_ids)
-        self.check_version()
+        self.require_current()
         entries = [e for e in self.entries(kind) if (status is None or e.status == status)
                    and (ids is None or e.run_id in ids)]
         if any(_key(e.path) not in self._verdicts for e in entries):
             self._report(self._scan(kind, level="plan")[1])
         entries = [e for e in entries if self._verdicts.get(_key(e.path), True) is None
-                   and (e.path / f"{table}.parquet").is_file()]
+                   and e.table_path(table).is_file()]
         k = known_kind(kind)
         # the declared schema if known without importing the physics; else the one most of the
         # files (written with the declared one) have
@@ -853,32 +1367,33 @@ class RunStore:
             raise InputError(f"no table '{table}' for kind '{kind}' in store {self.root}")
         else:
             schema = None
-        read = list(zip(entries, _read_many_safe([e.path / f"{table}.parquet" for e in entries])))
+        read = list(zip(entries, _read_many_safe([e.table_path(table) for e in entries])))
         if schema is None:
             schema = _reference_schema([t.schema for _, t in read if isinstance(t, pa.Table)])
             if schema is None:
                 schema = extra_table_schema(pa.schema([]), table)
         out = []
         for e, t in read:
-            what = (_unreadable(f"{table}.parquet", t) if isinstance(t, Exception)
+            what = (_unreadable(f"the {table} table", t) if isinstance(t, Exception)
                     else _table_problem(table, t, schema, e.run_id))
             if what is None:
                 try:
                     out.append(_conform(t, schema))
                     continue
                 except (pa.ArrowException, ValueError, TypeError) as exc:
-                    what = f"{table}.parquet does not cast to its schema ({_short(exc)})"
-            p = _problem(e, what)
+                    what = f"the {table} table does not cast to its schema ({_short(exc)})"
+            p = _problem(kind, e.run_id, e.path, what)
             self._verdicts[_key(e.path)] = p
             self._report([p])
         if not out:
             return schema.empty_table().to_pandas()
         return pa.concat_tables(out).to_pandas()
 
-    def _summary_schema_for(self, kind: str, schemas: Sequence[pa.Schema]) -> pa.Schema:
-        """The explicit schema for reading: declared parameter/setting types where the kind is
-        registered (settings only if known without importing physics), the files' types
-        otherwise (the writer used the declared types); results float64, in first-seen order."""
+    def _summary_schema_for(self, kind: str, schemas: Sequence[pa.Schema], kobj: Kind | None = None) -> pa.Schema:
+        """The explicit schema for reading (and writing): declared parameter/setting types where
+        the kind is registered (settings only if known without importing physics), the files'
+        types otherwise (the writer used the declared types); results float64, in first-seen
+        order."""
         seen: dict[str, pa.DataType] = {}
         for s in schemas:
             for f in s:
@@ -889,19 +1404,27 @@ class RunStore:
             return [(n[len(prefix):], t) for n, t in seen.items() if n.startswith(prefix)]
 
         params, settings, results = ns("param."), ns("setting."), [n for n, _ in ns("result.")]
-        k = known_kind(kind)
+        others = [(n, t) for n, t in seen.items()   # a column of no known section: kept, before the tail
+                  if n not in _FIXED_TYPES and not n.startswith(("param.", "setting.", "result."))]
+        k = kobj if kobj is not None else known_kind(kind)
         # declared types only if known without importing the physics (a kind declared by a
         # module not yet read): reading a store must never need the physics modules
         if k is not None and k.loaded:
             declared = [(p.name, ARROW_TYPES[p.type]) for p in k.params]
             names = {n for n, _ in declared}
             params = declared + [(n, t) for n, t in params if n not in names]
-            if k.settings:
+            try:
                 sdecl = {p.name: ARROW_TYPES[p.type] for p in k.settings}
+            except InputError:
+                sdecl = {}
+            if sdecl:
                 file_types = dict(settings)
                 order = [n for n in sdecl if n in file_types] + [n for n in file_types if n not in sdecl]
                 settings = [(n, sdecl.get(n, file_types.get(n))) for n in order]
-        return summary_schema(params, settings, results)
+        schema = summary_schema(params, settings, results)
+        for n, t in others:
+            schema = schema.insert(schema.get_field_index("error"), pa.field(n, t))
+        return schema
 
 
 # ---- entry checks --------------------------------------------------------------------------
@@ -942,8 +1465,29 @@ def _key(path: Path) -> tuple[Path, int]:
         return path, -1
 
 
-def _problem(e: Entry, what: str) -> Problem:
-    return Problem(e.kind, e.path.name, e.path, what, e.run_id)
+def _mtime(path: Path) -> int:
+    try:
+        return path.stat().st_mtime_ns
+    except OSError:
+        return -1
+
+
+def _problem(kind: str, run_id: str, path: Path, what: str) -> Problem:
+    return Problem(kind, run_id, path, what, run_id)
+
+
+def _stamped(files: Mapping[str, pa.Table], token: str, status: str) -> dict[str, pa.Table]:
+    """The files of one write with their metadata: the write token on each; on the summary also
+    the status and the tables written."""
+    out = {}
+    tables = sorted(n for n in files if n != SUMMARY)
+    for name, t in files.items():
+        extra = {WRITE_KEY: token.encode()}
+        if name == SUMMARY:
+            extra[STATUS_KEY] = status.encode()
+            extra[MANIFEST_KEY] = json.dumps(tables).encode()
+        out[name] = t.replace_schema_metadata({**(t.schema.metadata or {}), **extra})
+    return out
 
 
 def _short(exc: BaseException) -> str:
@@ -1056,7 +1600,7 @@ def _summary_problem(schema: pa.Schema, view: _KindView, votes: Mapping[str, pa.
     names = set(schema.names)
     for f in SUMMARY_HEAD:
         if f.name not in names:
-            return f"summary.parquet has no column {f.name}"
+            return f"the summary has no column {f.name}"
     for f in schema:
         if f.name in _FIXED_TYPES:
             expected = _FIXED_TYPES[f.name]
@@ -1067,17 +1611,17 @@ def _summary_problem(schema: pa.Schema, view: _KindView, votes: Mapping[str, pa.
         else:
             continue
         if expected is not None and not _fits(f.type, expected):
-            return f"summary.parquet: column {f.name} is {f.type}, expected {expected}"
+            return f"the summary's column {f.name} is {f.type}, expected {expected}"
     return None
 
 
 def _row_problem(table: pa.Table, e: Entry) -> str | None:
     if table.num_rows != 1:
-        return f"summary.parquet has {table.num_rows} rows, expected 1"
+        return f"the summary has {table.num_rows} rows, expected 1"
     for col, want in (("prov.run_id", e.run_id), ("status", e.status), ("prov.kind", e.kind)):
         got = table.column(col)[0].as_py()
         if got != want:
-            return f"summary.parquet has {col} = {got!r}, but the entry is {want!r}"
+            return f"the summary has {col} = {got!r}, but the run is stored as {want!r}"
     return None
 
 
@@ -1090,20 +1634,6 @@ def _manifest(schema: pa.Schema) -> list[str] | None:
     except ValueError:
         return None
     return [str(n) for n in names] if isinstance(names, list) else None
-
-
-def _fallback_tables(store: RunStore, ok: Sequence[Entry], heads) -> list[str]:
-    """For entries written before summaries listed their tables (and a kind whose declaration is
-    not loaded): the tables the other such ok entries of the kind have."""
-    names: set[str] = set()
-    for e in ok:
-        if _manifest(heads[e.path][0]) is None:
-            try:
-                names |= {n[:-len(".parquet")] for n in os.listdir(e.path)
-                          if n.endswith(".parquet") and n != "summary.parquet"}
-            except OSError:
-                pass
-    return sorted(names)
 
 
 def _reference_schema(schemas: Sequence[pa.Schema]) -> pa.Schema | None:
@@ -1119,19 +1649,34 @@ def _reference_schema(schemas: Sequence[pa.Schema]) -> pa.Schema | None:
     return pa.schema([pa.field(n, votes.get(n, t)) for n, t in first.items()], metadata=schemas[0].metadata)
 
 
+def _table_union(name: str, declared: pa.Schema | None, schemas: Sequence[pa.Schema]) -> pa.Schema:
+    """The one schema of an extra table's files: ``prov.run_id``, the declared columns with their
+    types, then any other column a file has (types voted)."""
+    fields: dict[str, pa.DataType] = {"prov.run_id": pa.string()}
+    for f in declared or ():
+        fields.setdefault(f.name, f.type)
+    votes = _vote(schemas)
+    for s in schemas:
+        for f in s:
+            if f.name not in fields:
+                fields[f.name] = votes.get(f.name, f.type)
+    return pa.schema(list(fields.items()), metadata={"monostress.table": name,
+                                                     "monostress.store_schema": str(SCHEMA_VERSION)})
+
+
 def _table_problem(name: str, got: pa.Table | pa.Schema, ref: pa.Schema, run_id: str) -> str | None:
     schema = got.schema if isinstance(got, pa.Table) else got
     have = {f.name: f.type for f in schema}
     if "prov.run_id" not in have:
-        return f"{name}.parquet has no column prov.run_id"
+        return f"the {name} table has no column prov.run_id"
     for f in ref:   # a column missing from an older file reads as nulls
         if f.name in have and not _fits(have[f.name], f.type):
-            return f"{name}.parquet: column {f.name} is {have[f.name]}, expected {f.type}"
+            return f"the {name} table's column {f.name} is {have[f.name]}, expected {f.type}"
     if isinstance(got, pa.Table) and "prov.run_id" in have and got.num_rows:
         ids = set(got.column("prov.run_id").to_pylist())
         if ids != {run_id}:
             other = sorted(str(i) for i in ids - {run_id})[:1]
-            return f"{name}.parquet holds rows of run {other[0] if other else '?'}, not {run_id}"
+            return f"the {name} table holds rows of run {other[0] if other else '?'}, not {run_id}"
     return None
 
 

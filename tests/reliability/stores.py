@@ -75,10 +75,11 @@ def dilute_store(root: Path, zetas=(1e-3, 1e-2, 1e-1), nus=(0.0, float("inf"))) 
     return store, specs
 
 
-def entry(store: RunStore, kind: str, run_id: str) -> Path:
-    hits = [e.path for e in store.entries(kind) if e.run_id == run_id]
+def run_file(store: RunStore, kind: str, run_id: str, table: str = "summary") -> Path:
+    """The file of one stored run's ``table`` (``<store>/<kind>/<table>/<run_id>.parquet``)."""
+    hits = [e for e in store.entries(kind) if e.run_id == run_id]
     assert len(hits) == 1, hits
-    return hits[0]
+    return hits[0].table_path(table) if table != "summary" else hits[0].path
 
 
 CORRUPTIONS = ("truncated", "random", "empty", "wrong_type")

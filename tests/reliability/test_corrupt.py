@@ -1,7 +1,7 @@
 """Item 7 of issue 14: one corrupted file (truncated, random bytes, empty, a valid Parquet file
 with a column of the wrong type) breaks nothing wholesale. ``db`` and every figure skip the bad
 entry with one warning line naming it; the sweep does not count it as done and recomputes it; a
-corrupted blocks.parquet leaves figure 4 and the cluster figure to the complete runs."""
+corrupted blocks table leaves figure 4 and the cluster figure to the complete runs."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 from monostress.study import RunStore
 
 from .conftest import write
-from .stores import CORRUPTIONS, TOY, corrupt, dilute_store, entry, sd_store
+from .stores import CORRUPTIONS, TOY, corrupt, dilute_store, run_file, sd_store
 
 
 def _warnings(err: str) -> list[str]:
@@ -24,12 +24,12 @@ def test_a_corrupted_summary_is_skipped_by_db_with_one_warning_and_recomputed_by
     assert cli("sweep", cfg, "--store", "st", "-j", "1", "--no-progress")[0] == 0
     store = RunStore("st")
     victim = sorted(e.run_id for e in store.entries("toy"))[1]
-    corrupt(entry(store, "toy", victim) / "summary.parquet", how, column="result.k")
+    corrupt(run_file(store, "toy", victim, "summary"), how, column="result.k")
     code, out, err = cli("db", "--store", "st")
     assert code == 0 and "Traceback" not in err, err
     assert "5 runs (ok: 5)" in out
     warns = _warnings(err)
-    assert len(warns) == 1 and victim in warns[0] and "summary.parquet" in warns[0], err
+    assert len(warns) == 1 and victim in warns[0] and "the summary" in warns[0], err
     code, out, err = cli("db", "--store", "st", "--csv", "all.csv")
     assert code == 0 and len(pd.read_csv("all.csv")) == 5
     code, out, err = cli("sweep", cfg, "--store", "st", "--dry-run")
@@ -44,7 +44,7 @@ def test_a_corrupted_summary_is_skipped_by_db_with_one_warning_and_recomputed_by
 def test_figure_2_skips_a_corrupted_dilute_summary(cli, tmp_path, how):
     store, specs = dilute_store(tmp_path / "st")
     victim = specs[2]
-    corrupt(entry(store, "dilute", victim.run_id) / "summary.parquet", how, column="result.k")
+    corrupt(run_file(store, "dilute", victim.run_id, "summary"), how, column="result.k")
     code, out, err = cli("figure", "2", "--store", "st", "--out", "figs")
     assert code == 0, err
     warns = _warnings(err)
@@ -58,11 +58,11 @@ def test_figure_2_skips_a_corrupted_dilute_summary(cli, tmp_path, how):
 def test_a_corrupted_blocks_table_leaves_figure_4_and_clusters_to_the_complete_runs(cli, tmp_path, how, figure):
     store, specs = sd_store(tmp_path / "st")
     victim = specs[0]
-    corrupt(entry(store, "sd", victim.run_id) / "blocks.parquet", how, column="eta" if figure == "4" else "cluster")
+    corrupt(run_file(store, "sd", victim.run_id, "blocks"), how, column="eta" if figure == "4" else "cluster")
     code, out, err = cli("figure", figure, "--store", "st", "--out", "figs")
     assert code == 0, err
     warns = _warnings(err)
-    assert len(warns) == 1 and victim.run_id in warns[0] and "blocks.parquet" in warns[0], err
+    assert len(warns) == 1 and victim.run_id in warns[0] and "the blocks table" in warns[0], err
     stem = "fig4" if figure == "4" else "fig_clusters"
     fig = pd.read_csv(tmp_path / "figs" / f"{stem}.csv")
     assert fig["seeds"].tolist() == [1] and fig["run_ids"].tolist() == [specs[1].run_id]

@@ -74,7 +74,7 @@ def test_disk_full_mid_sweep_one_line_exit_1_store_consistent_and_the_rerun_comp
         assert 1 <= n == safe < total == 10
         df = _assert_consistent(cli, mnt / "st")
         assert len(df) == safe
-        assert not [p for p in (mnt / "st" / "runs" / "rel_big").iterdir() if p.name.startswith(".")]
+        assert not list((mnt / "st" / "rel_big").rglob(".*"))
         remount(mnt, "size=16m")
         code, out, err = cli("sweep", cfg, "--store", mnt / "st", "-j", jobs, "--no-progress")
         assert code == 0 and f"{safe} already done, {10 - safe} to run" in out, (out, err)

@@ -167,7 +167,7 @@ def test_cluster_figure_uses_c_04_and_the_largest_n(store_dir, tmp_path):
 
 def test_store_without_sd_runs_exits_2_with_one_line(copy_store, tmp_path):
     root = copy_store("dilute_only")
-    shutil.rmtree(root / "runs" / "sd")
+    shutil.rmtree(root / "sd")
     for number in ("4", "5", "clusters"):
         r = invoke("figure", number, "--store", root, "--out", tmp_path / "figs")
         assert r.exit_code == 2, r.output

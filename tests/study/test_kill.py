@@ -62,7 +62,7 @@ sleep = 0.1
     final = read_runs(store)
     assert len(final) == N_RUNS and final["prov.run_id"].is_unique and (final["status"] == "ok").all()
     assert final.set_index("prov.run_id").loc[stamps.index, "prov.timestamp_utc"].equals(stamps)
-    hidden = [p.name for p in (tmp_path / "st" / "runs" / "toy_slow").iterdir() if p.name.startswith(".")]
+    hidden = [p.name for p in (tmp_path / "st" / "toy_slow").rglob(".*")]
     assert hidden == []                              # leftovers of the killed sweep were cleaned
 
 

@@ -63,10 +63,10 @@ def test_round_trip_through_the_explicit_schema(tmp_path):
     assert math.isnan(df["result.k"].iloc[2]) and df["error"].iloc[2].startswith("ValueError: boom")
     assert df["error"].iloc[:2].isna().all()
     assert json.loads(df["prov.packages"].iloc[0]) == {"numpy": "2"}
-    assert (df["prov.store_schema"] == 1).all()
+    assert (df["prov.store_schema"] == 2).all()
     # each file carries exactly the schema the reader casts to
     entry = store.entries("toy")[0]
-    file_schema = pq.read_schema(entry.path / "summary.parquet")
+    file_schema = pq.read_schema(entry.path)
     params = [("zeta", pa.float64()), ("nu", pa.float64())]
     sets = [("quad_rtol", pa.float64()), ("n_quad", pa.int64()), ("s_max", pa.float64())]
     assert file_schema.equals(summary_schema(params, sets, results), check_metadata=False)
@@ -85,7 +85,8 @@ def test_one_entry_per_run_id_and_replacement(tmp_path):
     store.write_run(ok)
     assert store.existing() == {ok.run_id: "ok"} and ok.run_id == failed.run_id
     assert read_runs(store)["prov.wall_time_s"].tolist() == [9.0]
-    assert sorted(p.name for p in (tmp_path / "st" / "runs" / "toy").iterdir()) == [f"{ok.run_id}.ok"]
+    assert sorted(p.name for p in (tmp_path / "st" / "toy" / "summary").iterdir()) == [f"{ok.run_id}.parquet"]
+    assert sorted(p.name for p in (tmp_path / "st" / "toy").iterdir()) == ["summary"]
 
 
 def test_extra_tables_are_stored_and_read_with_their_schema(tmp_path):
@@ -149,12 +150,12 @@ def test_process_death_mid_write_leaves_no_visible_run(tmp_path):
     store = RunStore(tmp_path / "st")
     store.write_run(record(0.1, 0.0))
     _crash(tmp_path, "mid-write")
-    kdir = tmp_path / "st" / "runs" / "toy"
+    kdir = tmp_path / "st" / "toy" / "summary"
     leftovers = [p.name for p in kdir.iterdir() if p.name.startswith(".tmp-")]
     assert len(leftovers) == 1                           # the half-written entry is there, hidden
     assert len(read_runs(store)) == 1                     # readers see only the finished run
     assert store.recover() == {"tmp_removed": 1, "old_restored": 0, "old_removed": 0, "checkpoint_tmp_removed": 0}
-    assert sorted(p.name for p in kdir.iterdir()) == [f"{record(0.1, 0.0).run_id}.ok"]
+    assert sorted(p.name for p in kdir.iterdir()) == [f"{record(0.1, 0.0).run_id}.parquet"]
 
 
 def test_process_death_mid_replace_restores_the_old_entry(tmp_path):
@@ -176,8 +177,8 @@ def test_exception_mid_write_cleans_up(tmp_path, monkeypatch):
     monkeypatch.setattr(pq, "write_table", boom)
     with pytest.raises(OSError, match="disk full"):
         store.write_run(record(0.01, 0.0, wall_time_s=2.0))
-    kdir = tmp_path / "st" / "runs" / "toy"
-    assert [p.name for p in kdir.iterdir()] == [f"{record(0.01, 0.0).run_id}.ok"]
+    kdir = tmp_path / "st" / "toy" / "summary"
+    assert [p.name for p in kdir.iterdir()] == [f"{record(0.01, 0.0).run_id}.parquet"]
     assert read_runs(store)["prov.wall_time_s"].tolist() == [1.0]
 
 
@@ -185,7 +186,7 @@ def test_newer_store_schema_is_refused(tmp_path):
     store = RunStore(tmp_path / "st")
     store.write_run(record(0.01, 0.0))
     assert json.loads((tmp_path / "st" / "STORE.json").read_text()) == {
-        "format": "monostress-run-store", "schema_version": 1}
+        "format": "monostress-run-store", "schema_version": 2}
     (tmp_path / "st" / "STORE.json").write_text(json.dumps({"schema_version": 99}))
     with pytest.raises(InputError, match="schema version 99"):
         read_runs(store)
