@@ -482,6 +482,29 @@ def lubrication_slow(r, gap=None, exact: bool = False) -> np.ndarray:
 # ============================================================================================
 # pairs in the sheared periodic cell, assembly
 # ============================================================================================
+@numba.njit(inline="always")
+def _pair_images(pos, i, j, box, g, cutoff, c2, oi, oj, orr, cnt, cap):
+    """Append the images of pair (i, j) closer than the cut-off (rows m2, then columns m1, in
+    increasing order) to (oi, oj, orr) from position ``cnt``; returns the new count."""
+    dx, dy, m2lo, m2hi = image_window(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], box, g, cutoff)
+    for m2 in range(m2lo, m2hi + 1):
+        y, x0, m1lo, m1hi = image_row(dx, dy, m2, box, g, c2)
+        for m1 in range(m1lo, m1hi + 1):
+            x = x0 + m1 * box
+            if x * x + y * y >= c2:
+                continue
+            if i == j:  # own image: n != 0, one of {n, -n}
+                if m2 < 0 or (m2 == 0 and m1 <= 0):
+                    continue
+            if cnt < cap:
+                oi[cnt] = i
+                oj[cnt] = j
+                orr[cnt, 0] = x
+                orr[cnt, 1] = y
+            cnt += 1
+    return cnt
+
+
 @numba.njit(cache=True)
 def _pairs_kernel(pos, box, g, cutoff, oi, oj, orr):
     """Fill (oi, oj, orr) with every image pair closer than cutoff; returns the count, or
@@ -492,23 +515,46 @@ def _pairs_kernel(pos, box, g, cutoff, oi, oj, orr):
     c2 = cutoff * cutoff
     for i in range(n):
         for j in range(i, n):
-            dx, dy, m2lo, m2hi = image_window(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], box, g, cutoff)
-            for m2 in range(m2lo, m2hi + 1):
-                y, x0, m1lo, m1hi = image_row(dx, dy, m2, box, g, c2)
-                for m1 in range(m1lo, m1hi + 1):
-                    x = x0 + m1 * box
-                    if x * x + y * y >= c2:
-                        continue
-                    if i == j:  # own image: n != 0, one of {n, -n}
-                        if m2 < 0 or (m2 == 0 and m1 <= 0):
-                            continue
-                    if cnt < cap:
-                        oi[cnt] = i
-                        oj[cnt] = j
-                        orr[cnt, 0] = x
-                        orr[cnt, 1] = y
-                    cnt += 1
+            cnt = _pair_images(pos, i, j, box, g, cutoff, c2, oi, oj, orr, cnt, cap)
     return cnt if cnt <= cap else -cnt
+
+
+@numba.njit(cache=True)
+def _listed_pairs_kernel(pos, box, g, cutoff, ci, cj, oi, oj, orr):
+    """:func:`_pairs_kernel` over the candidate pairs (ci, cj) only, in their order (sorted by
+    (i, j): then the output is the full search's, row for row)."""
+    cap = oi.size
+    cnt = 0
+    c2 = cutoff * cutoff
+    for q in range(ci.shape[0]):
+        cnt = _pair_images(pos, ci[q], cj[q], box, g, cutoff, c2, oi, oj, orr, cnt, cap)
+    return cnt if cnt <= cap else -cnt
+
+
+#: From this N on, :func:`find_pairs` takes its candidate pairs from a k-d tree (O(N log N))
+#: instead of testing every pair (O(N^2)); the result is the same, row for row (tests).
+TREE_FROM_N = 256
+
+
+def _candidate_pairs(pos, box, g, cutoff):
+    """Pairs i <= j (sorted) that may have an image closer than ``cutoff``, or None if the tree
+    cannot decide (cut-off too large for the cell). In the sheared lattice coordinates
+    (x - g y, y) the lattice is square, and an image closer than r_c lies within
+    (1 + |g|) r_c in the max norm: a periodic k-d tree query in that norm finds every such pair."""
+    from scipy.spatial import cKDTree
+    reach = (1.0 + abs(g)) * cutoff
+    if reach >= 0.5 * box:
+        return None
+    skew = np.column_stack([pos[:, 0] - g * pos[:, 1], pos[:, 1]])
+    skew = np.mod(skew, box)
+    skew[skew >= box] = 0.0          # (mod may round up to box itself)
+    pairs = cKDTree(skew, boxsize=box).query_pairs(reach, p=np.inf, output_type="ndarray")
+    n = pos.shape[0]
+    ci = np.concatenate([pairs[:, 0], np.arange(n)]).astype(np.int64)
+    cj = np.concatenate([pairs[:, 1], np.arange(n)]).astype(np.int64)
+    lo, hi = np.minimum(ci, cj), np.maximum(ci, cj)
+    order = np.lexsort((hi, lo))
+    return np.ascontiguousarray(lo[order]), np.ascontiguousarray(hi[order])
 
 
 def find_pairs(positions, box: float, gamma: float, cutoff: float = DEFAULT_CUTOFF):
@@ -518,7 +564,8 @@ def find_pairs(positions, box: float, gamma: float, cutoff: float = DEFAULT_CUTO
     Returns (i, j, r) with i <= j and r = x_j + n - x_i (P, 2) for a lattice vector n; a
     sphere and its own image (i == j, n != 0) appears once per pair {n, -n}; several images
     of one pair may appear (cut-off above L/2). Order: by (i, j), then image (the rows and
-    columns of :mod:`.lattice`; gamma is reduced by :func:`.lattice.reduce_strain`).
+    columns of :mod:`.lattice`; gamma is reduced by :func:`.lattice.reduce_strain`). From
+    :data:`TREE_FROM_N` spheres the candidates come from a k-d tree (:func:`_candidate_pairs`).
     """
     pos = np.ascontiguousarray(positions, dtype=float)
     if pos.ndim != 2 or pos.shape[1] != 2:
@@ -530,12 +577,16 @@ def find_pairs(positions, box: float, gamma: float, cutoff: float = DEFAULT_CUTO
     if not (np.isfinite(box) and box > 0):
         raise InputError(f"cell side L must be finite and > 0, got {box}")
     g = reduce_strain(float(gamma))
+    cand = _candidate_pairs(pos, box, g, cutoff) if pos.shape[0] >= TREE_FROM_N else None
     cap = 8 * pos.shape[0] + 16
     while True:
         oi = np.empty(cap, np.int64)
         oj = np.empty(cap, np.int64)
         orr = np.empty((cap, 2))
-        cnt = _pairs_kernel(pos, box, g, cutoff, oi, oj, orr)
+        if cand is None:
+            cnt = _pairs_kernel(pos, box, g, cutoff, oi, oj, orr)
+        else:
+            cnt = _listed_pairs_kernel(pos, box, g, cutoff, cand[0], cand[1], oi, oj, orr)
         if cnt >= 0:
             return oi[:cnt], oj[:cnt], orr[:cnt]
         cap = -cnt

@@ -172,3 +172,19 @@ def test_the_compiled_monte_carlo_sweep_is_its_python_twin():
         order, moves = rng.permutation(16), rng.uniform(-1.0, 1.0, (16, 2))
         assert cell._mc_sweep(a, order, moves, 0.4, L, 2.05) == cell.mc_sweep_python(b, order, moves, 0.4, L, 2.05)
         assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("n,c", [(256, 0.2), (300, 0.4), (400, 0.7)])
+def test_the_tree_pair_search_is_the_full_search_row_for_row(n, c, monkeypatch):
+    """find_pairs from TREE_FROM_N on (k-d tree candidates in the sheared lattice coordinates)
+    returns exactly the O(N^2) search's arrays, in its order, at every strain and cut-off."""
+    from monostress.sd import nearfield as nf
+    pos = cell.random_configuration(n, c, 3, sweeps=5).pos
+    box = cell.box_side(n, c)
+    for gamma in (0.0, 0.3, -0.49, 0.7, 12.45):
+        for cut in (2.3, 4.0, 6.0):
+            monkeypatch.setattr(nf, "TREE_FROM_N", 2)
+            tree = nf.find_pairs(pos, box, gamma, cut)
+            monkeypatch.setattr(nf, "TREE_FROM_N", 10 ** 9)
+            full = nf.find_pairs(pos, box, gamma, cut)
+            assert len(full[0]) > 10 and all(np.array_equal(a, b) for a, b in zip(tree, full)), (gamma, cut)
