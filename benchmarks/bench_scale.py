@@ -1,4 +1,4 @@
-"""Cost of a whole RK4 step of a run on the dense and the iterative path (docs/sd_scale.md
+"""Cost of a whole RK4 step of a run on the dense and the iterative path (docs/sd_scale_solve.md
 section 6; issue "Stokesian Dynamics at scale").
 
     python benchmarks/bench_scale.py                                  # paper settings, c = 0.4, nu = 0

@@ -30,7 +30,7 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         # docs/tradeoffs.md section 6), the Ewald mobility to 1e-4 and built once per step
         # (lubrication and contacts stay exact at every stage; reusing it over 0.2 strain units
         # biases eta at c = 0.5, docs/tradeoffs.md section 2): docs/tradeoffs.md section 3; on
-        # the iterative path (large N) GMRES to 1e-4, the Ewald tolerance (docs/sd_scale.md
+        # the iterative path (large N) GMRES to 1e-4, the Ewald tolerance (docs/sd_scale_solve.md
         # section 6: velocity and stresslet errors of 1e-4 relative; no effect on the dense path)
         "fast": {"dt": 0.04, "far_field_every": 1, "ewald_tol": 1e-4, "contact": "lagged", "solver_tol": 1e-4},
         "paper": {},

@@ -385,7 +385,7 @@ MAX_OUTER = 60
 def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps):
     """The complementarity problem of the ``exact`` and ``lagged`` methods on a scalable system
     (``near_response``: the sparse near-field response K0 f; ``velocities``: the full solve)
-    without the response matrix D = J K J^T (docs/sd_scale.md section 5).
+    without the response matrix D = J K J^T (docs/sd_scale_solve.md section 5).
 
     Active set: only contacts that could carry a force enter the local problems: those that
     would close their speculative gap under the current forces (w + b < 0). Splitting: with

@@ -26,15 +26,16 @@ CONTACT_METHODS = ("paper", "iterated", "exact", "lagged")
 COMPLEMENTARITY = ("exact", "lagged")
 #: Far-field models: the periodic Ewald SD mobility, or none (lubrication only).
 FAR_FIELDS = ("ewald", "none")
-#: Linear algebra of the resistance problem (docs/sd_scale.md section 6): dense (the Schur route of
+#: Linear algebra of the resistance problem (docs/sd_scale_solve.md section 6): dense (the Schur route of
 #: solve.System; O(N^3)), iterative (GMRES on the matrix-free far field with the sparse near field as
 #: preconditioner, or, with far_field = "none", the exact sparse factorisation; O(N log N)), or auto.
 SOLVERS = ("auto", "dense", "iterative")
-#: ``solver = "auto"`` takes the iterative path above these N (the measured crossovers of a whole
-#: RK4 step, docs/sd_scale.md section 6; at and below them the dense path is faster): by far field.
-#: The paper's range (N <= 100) stays dense, so the runs stored before the setting existed are
-#: reproduced bit for bit.
-AUTO_ITERATIVE_ABOVE = {"ewald": 400, "none": 200}
+#: ``solver = "auto"`` takes the iterative path above these N. The measured crossover of a whole
+#: RK4 step lies between 100 and 256 (docs/sd_scale_solve.md section 6); the threshold is higher
+#: so that every shipped config (tradeoff.toml has N = 196 and 400) stays on the dense path that
+#: produced its stored results, bit for bit. Between the crossover and here, give
+#: ``solver = "iterative"`` to take the faster path.
+AUTO_ITERATIVE_ABOVE = {"ewald": 400, "none": 400}
 #: Default lubrication cut-off on the centre separation s (docs/sd_nearfield.md).
 DEFAULT_CUTOFF = 4.0
 #: The largest seed numpy's generator and the store's int64 columns both take.

@@ -1,6 +1,6 @@
 """The ``solver`` and ``solver_tol`` settings: the scalable path (matrix-free far field, sparse
 near field, GMRES, the active-set contact splitting) inside whole runs, against the dense path
-it replaces above the crossover (docs/sd_scale.md sections 5 and 6)."""
+it replaces above the crossover (docs/sd_scale_solve.md sections 5 and 6)."""
 
 from __future__ import annotations
 
