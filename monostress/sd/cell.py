@@ -71,12 +71,20 @@ def cluster_labels(pos: np.ndarray, L: float, gamma: float, gap: float = 0.1) ->
     The pairs are the nearest images of :func:`minimum_image`, which is exact when
     2 + ``gap`` < L (1 - |gamma|)/2 (L > 8.4 at |gamma| = 1/2 for the paper's gap 0.1); in a
     smaller cell a pair joined only through a farther image can be missed (as it always was
-    in :func:`mean_cluster_size`, which counts these clusters)."""
+    in :func:`mean_cluster_size`, which counts these clusters). From ``nearfield.TREE_FROM_N``
+    spheres the pairs come from :func:`.nearfield.find_pairs` (every cell that large satisfies
+    the condition, so the clusters are the same; test)."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
+    from .nearfield import TREE_FROM_N, find_pairs
+
     n = pos.shape[0]
-    i, j, d = pair_displacements(pos, L, gamma)
+    if n >= TREE_FROM_N:        # the pairs from the O(N log N) search (the same pairs in cells this big)
+        i, j, d = find_pairs(pos, L, gamma, 2.0 + gap)
+        i, j, d = i[i != j], j[i != j], d[i != j]
+    else:
+        i, j, d = pair_displacements(pos, L, gamma)
     close = np.hypot(d[:, 0], d[:, 1]) - 2.0 < gap
     graph = coo_matrix((np.ones(int(close.sum()), dtype=np.int8), (i[close], j[close])), shape=(n, n))
     _, labels = connected_components(graph, directed=False)

@@ -188,3 +188,15 @@ def test_the_tree_pair_search_is_the_full_search_row_for_row(n, c, monkeypatch):
             monkeypatch.setattr(nf, "TREE_FROM_N", 10 ** 9)
             full = nf.find_pairs(pos, box, gamma, cut)
             assert len(full[0]) > 10 and all(np.array_equal(a, b) for a, b in zip(tree, full)), (gamma, cut)
+
+
+def test_cluster_labels_from_the_tree_search_are_the_all_pairs_ones(monkeypatch):
+    from monostress.sd import nearfield as nf
+    for c, gamma in ((0.4, 0.3), (0.6, -0.45)):
+        pos = cell.random_configuration(300, c, 5, gap=0.02, sweeps=5).pos
+        box = cell.box_side(300, c)
+        tree = cell.cluster_labels(pos, box, gamma)
+        monkeypatch.setattr(nf, "TREE_FROM_N", 10 ** 9)
+        full = cell.cluster_labels(pos, box, gamma)
+        monkeypatch.undo()
+        assert tree.max() < 290 and np.array_equal(tree, full)
