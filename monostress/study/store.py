@@ -4,6 +4,7 @@ Layout, schema version 2 (``docs/study.md`` has the full description and the sch
 
     <root>/STORE.json                          {"format": "monostress-run-store", "schema_version": 2}
     <root>/.lock                               held (flock) by a running sweep
+    <root>/.progress/<run_id>.json             progress of runs in pool workers, while a sweep runs
     <root>/<kind>/summary/<run_id>.parquet     one row per run, ok or failed (``status`` column)
     <root>/<kind>/<table>/<run_id>.parquet     the extra tables the kind declares (``blocks``, ``series``)
     <root>/<kind>/<dataset>/.tmp-*, .old-*     a file being written / being replaced (hidden, no .parquet)
@@ -169,6 +170,8 @@ class Entry:
     run_id: str
     status: str
     path: Path
+    token: str = field(default="", compare=False)                      # the write token of its files
+    tables: tuple[str, ...] = field(default=(), compare=False)         # the tables written with it
 
     def table_path(self, table: str) -> Path:
         """Where the run's ``table`` is (``<root>/<kind>/<table>/<run_id>.parquet``)."""
@@ -497,8 +500,11 @@ class RunStore:
         for k in ([kind] if kind is not None else self.kinds()):
             for rid, path in sorted(self._files(k).summaries.items()):
                 got = _footer(path)
-                status = "" if isinstance(got, str) else (_meta(got[0], STATUS_KEY) or "")
-                out.append(Entry(k, rid, status, path))
+                if isinstance(got, str):
+                    out.append(Entry(k, rid, "", path))
+                else:
+                    out.append(Entry(k, rid, _meta(got[0], STATUS_KEY) or "", path, _meta(got[0], WRITE_KEY) or "",
+                                     tuple(_manifest(got[0]) or ())))
         return out
 
     def good_entries(self, kind: str) -> list[Entry]:
@@ -579,7 +585,7 @@ class RunStore:
                 continue
             if status is not None and st != status:
                 continue
-            chosen.append(Entry(kind, rid, st, files.summaries[rid]))
+            chosen.append(Entry(kind, rid, st, files.summaries[rid], token, tuple(manifest)))
             tokens[rid], manifests[rid] = token, manifest
         votes = _vote([s for s, _ in heads.values()])
         good: list[Entry] = []
@@ -856,7 +862,7 @@ class RunStore:
         without a summary (``tmp_removed``: the interrupted writes, counted by run); restore the
         ``.old-*`` files of a run whose replacement has no summary (``old_restored``), remove the
         other ``.old-*`` (``old_removed``); remove checkpoint ``*.tmp`` files whose writer (the
-        pid in the name) is gone."""
+        pid in the name) is gone, and the progress reports of a killed sweep's workers."""
         from .checkpoints import remove_stale_tmp
 
         counts = {"tmp_removed": 0, "old_restored": 0, "old_removed": 0, "checkpoint_tmp_removed": 0}
@@ -864,6 +870,8 @@ class RunStore:
         if self.layout_version() == 1:   # the migration recovers version-1 entries
             return counts
         self._recover_datasets(counts)
+        from .executor import PROGRESS_DIR
+        shutil.rmtree(self.root / PROGRESS_DIR, ignore_errors=True)   # pool workers' reports of a killed sweep
         for p in self.root.glob(".STORE.json.*.tmp"):
             p.unlink(missing_ok=True)
         if self.sweeps_dir.is_dir():
@@ -1339,7 +1347,7 @@ class RunStore:
         good = self.good_entries(kind)
         if table == SUMMARY:
             return [e.path for e in good]
-        return [e.table_path(table) for e in good if e.status == "ok" and e.table_path(table).is_file()]
+        return [e.table_path(table) for e in good if e.status == "ok" and table in e.tables]
 
     def tables(self, kind: str) -> list[str]:
         """The extra tables stored for ``kind`` (its dataset directories other than the summary)."""
@@ -1357,7 +1365,7 @@ class RunStore:
         if any(_key(e.path) not in self._verdicts for e in entries):
             self._report(self._scan(kind, level="plan")[1])
         entries = [e for e in entries if self._verdicts.get(_key(e.path), True) is None
-                   and e.table_path(table).is_file()]
+                   and table in e.tables and e.table_path(table).is_file()]
         k = known_kind(kind)
         # the declared schema if known without importing the physics; else the one most of the
         # files (written with the declared one) have
@@ -1375,7 +1383,8 @@ class RunStore:
         out = []
         for e, t in read:
             what = (_unreadable(f"the {table} table", t) if isinstance(t, Exception)
-                    else _table_problem(table, t, schema, e.run_id))
+                    else f"the {table} table is of another write than the summary"
+                    if _meta(t.schema, WRITE_KEY) != e.token else _table_problem(table, t, schema, e.run_id))
             if what is None:
                 try:
                     out.append(_conform(t, schema))

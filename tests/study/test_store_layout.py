@@ -237,3 +237,23 @@ def test_the_timestamps_survive_every_reader(tmp_path):
     t = pd.read_parquet(summary)["prov.timestamp_utc"].iloc[0]
     assert t == pd.Timestamp(datetime(2025, 1, 2, 3, 4, 5, 678901, tzinfo=UTC))
     assert pl.scan_parquet(str(summary / "*.parquet")).collect()["prov.timestamp_utc"].dtype == pl.Datetime("us", "UTC")
+
+
+def test_a_table_its_summary_does_not_list_is_read_by_no_monostress_reader(cli, tmp_path):
+    store = RunStore(tmp_path / "st")
+    kind = get_kind("toy_series")
+    ok = record(0.02, 0.0, kind="toy_series")
+    ok.tables = {"series": pd.DataFrame({"t": [0.0], "eta": [1.0], "block": [0]})}
+    store.write_run(ok, kind)
+    failed = record(0.01, 0.0, status="failed", kind="toy_series")
+    store.write_run(failed, kind)
+    series = tmp_path / "st" / "toy_series" / "series"
+    t = pq.read_table(series / f"{ok.run_id}.parquet")
+    ids = pa.array([failed.run_id] * t.num_rows, pa.string())
+    pq.write_table(t.set_column(0, "prov.run_id", ids), series / f"{failed.run_id}.parquet")   # by hand
+    st = RunStore(tmp_path / "st")
+    assert st.read_table("toy_series", "series", status=None)["prov.run_id"].tolist() == [ok.run_id]
+    code, out, err = cli("db", "--store", tmp_path / "st", "--sql", "select count(*) as n from toy_series_series")
+    assert code == 0 and out.split()[:2] == ["n", "1"], (out, err)
+    code, out, err = cli("db", "check", "--store", tmp_path / "st")
+    assert code == 1 and f"toy_series/series/{failed.run_id}.parquet: a table its run's summary does not list" in out
