@@ -26,6 +26,12 @@ which is then a failed outcome ("the worker process died ..."). A worker whose m
 differ from this process's fails its runs instead of computing them (the store records this
 process's versions). Losing the scheduler raises :class:`~monostress.study.executor.ExecutorLost`.
 
+Progress of the runs (:meth:`DaskExecutor.progress_channel`): a worker's run reports ``(done,
+total)`` as a dask event (:class:`DaskProgress`, ``Worker.log_event`` on a topic of this sweep,
+throttled like the process pool's), which the scheduler forwards to this process's subscription
+(``Client.subscribe_topic``): nothing on disk, so no shared file system is needed, and a worker
+that dies takes nothing with it but its own reports.
+
 Dask is optional (``pip install 'monostress[dask]'``); this module imports it only when used.
 """
 
@@ -42,10 +48,21 @@ import time
 import uuid
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 from ..errors import InputError
-from .executor import THREAD_VARS, ExecutorLost, Outcome, _failed, execute_run, format_error, require_picklable
+from .executor import (
+    THREAD_VARS,
+    ExecutorLost,
+    Outcome,
+    ProgressRelay,
+    _failed,
+    execute_run,
+    format_error,
+    report_due,
+    require_picklable,
+)
 from .plan import RunSpec
 from .provenance import code_version, package_versions
 
@@ -149,6 +166,54 @@ def local_pre_spawn_environ() -> dict[str, Any]:
     return env
 
 
+@dataclass(frozen=True)
+class DaskProgress:
+    """A dask worker's progress callback (picklable), ``(run_id, done, total)``: a dask event on
+    ``topic``, throttled (:func:`~monostress.study.executor.report_due`). Never raises."""
+
+    topic: str
+
+    def __call__(self, run_id: str, done: float, total: float) -> None:
+        try:
+            if not report_due(run_id, done, total):
+                return
+            from distributed import get_worker
+            get_worker().log_event(self.topic, {"run_id": run_id, "done": float(done), "total": float(total)})
+        except Exception:   # not on a worker, a closing worker: progress is best effort
+            pass
+
+
+class _DaskRelay(ProgressRelay):
+    """This process's end: subscribed to the topic once the client exists; :meth:`close`
+    unsubscribes."""
+
+    def __init__(self, executor: DaskExecutor, topic: str, sink: Callable[[str, float, float], None]) -> None:
+        super().__init__(sink)
+        self.executor, self.topic, self.client = executor, topic, None
+
+    def subscribe(self, client) -> None:
+        if self.client is None:
+            client.subscribe_topic(self.topic, self._handle)
+            self.client = client
+
+    def _handle(self, event) -> None:
+        try:
+            _, msg = event
+            self.report(str(msg["run_id"]), float(msg["done"]), float(msg["total"]))
+        except Exception:
+            pass
+
+    def close(self) -> None:
+        client, self.client = self.client, None
+        if self.executor._relay is self:
+            self.executor._relay = None
+        if client is not None:
+            try:
+                client.unsubscribe_topic(self.topic)
+            except Exception:
+                pass
+
+
 class _RestoreEnviron:
     """Put back this process's whole environment: dask's nannies (which live in this process for
     a ``LocalCluster``) write their ``pre-spawn-environ`` into ``os.environ`` at every (re)start
@@ -184,6 +249,7 @@ class DaskExecutor:
         self._environ: _RestoreEnviron | None = None
         self._capacity = (0.0, 0)  # (monotonic time read, threads)
         self._lost = False
+        self._relay: _DaskRelay | None = None
 
     # -- lifecycle ---------------------------------------------------------------------------
     def __enter__(self) -> DaskExecutor:
@@ -253,6 +319,17 @@ class DaskExecutor:
             return f"dask scheduler {self.scheduler}"
         return f"dask local cluster of up to {self.jobs} workers"
 
+    def progress_channel(self, store_root, sink: Callable[[str, float, float], None]) -> tuple[Callable, ProgressRelay]:
+        """For runs on the cluster: ``(reporter, relay)``, the workers' picklable progress callback
+        (dask events on a topic of this sweep) and this process's end, which calls ``sink(run_id,
+        done, total)``; close the relay when the sweep ends. ``store_root`` is not used (workers
+        need no access to the store)."""
+        relay = _DaskRelay(self, f"monostress-progress-{uuid.uuid4().hex[:12]}", sink)
+        self._relay = relay
+        if self.client is not None:
+            relay.subscribe(self.client)
+        return DaskProgress(relay.topic), relay
+
     # -- running -----------------------------------------------------------------------------
     def _threads(self, client) -> int:
         """Worker threads of the cluster (at least 1), re-read at most once a second."""
@@ -280,6 +357,11 @@ class DaskExecutor:
         from distributed import as_completed
 
         client = self.client or self._local_client(min(self.jobs, len(specs)))
+        if self._relay is not None:
+            try:
+                self._relay.subscribe(client)
+            except Exception:   # progress is best effort
+                pass
         expected = _expected_versions()
         prefix = f"monostress-run-{uuid.uuid4().hex[:8]}"
         queue = deque(specs)

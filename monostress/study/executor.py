@@ -20,6 +20,17 @@ At most ``jobs`` runs are in flight; if a worker dies (a segfault, the OOM kille
 were in flight are rerun each in a fresh single-worker pool, so that only the run that kills its
 worker is recorded as failed.
 
+Progress of runs in workers (:meth:`ProcessExecutor.progress_channel`): a worker's run reports
+``(done, total)`` through :class:`FileProgress`, which writes ``<store>/.progress/<run_id>.json``
+(to a temporary name, then renamed: never torn) at most every :data:`PROGRESS_EVERY_S` seconds;
+a thread of the sweep process (:class:`FileProgressRelay`) reads the directory every
+:data:`PROGRESS_POLL_S` seconds and hands each new report to the sweep's progress bars. Files
+rather than a ``multiprocessing`` queue: a worker killed in the middle of a write to a shared
+queue can leave its lock held or a message torn, which would stall the other workers or the
+sweep; a killed writer of a file leaves at most a stale file, removed when its run's outcome
+arrives. Reporting never raises into the run and changes nothing the run computes; the
+directory is removed when the sweep ends (and by the next sweep's recovery after a ``kill -9``).
+
 :class:`ProcessExecutor` wraps :func:`run_specs` as an executor object; the Dask executor
 (:mod:`monostress.study.dask_executor`, imported only when asked for) has the same
 ``run_specs(run, specs, schemas)`` method and yields the same outcomes (it calls
@@ -28,11 +39,13 @@ worker is recorded as failed.
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 import numbers
 import os
 import pickle
 import re
+import shutil
 import signal
 import sys
 import threading
@@ -45,6 +58,7 @@ from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime
+from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, MonostressError
@@ -58,6 +72,14 @@ MAX_ERROR_CHARS = 8000
 #: signal), in seconds.
 WATCHDOG_S = 0.5
 _PR_SET_PDEATHSIG = 1
+
+
+#: The store's directory of pool workers' progress reports (hidden; removed when the sweep ends).
+PROGRESS_DIR = ".progress"
+#: A worker reports a run's progress at most this often, in seconds (its first and last report always).
+PROGRESS_EVERY_S = 1.0
+#: How often the sweep process reads the reports of pool workers, in seconds.
+PROGRESS_POLL_S = 0.5
 
 
 class ExecutorLost(MonostressError):
@@ -354,6 +376,130 @@ def run_specs(run: Callable, specs: Iterable[RunSpec], schemas: Mapping[str, Any
             pool.shutdown(wait=finished, cancel_futures=True)
 
 
+# ---- progress of runs in workers ------------------------------------------------------------
+
+_last_report: dict[str, float] = {}
+
+
+def report_due(run_id: str, done: float, total: float) -> bool:
+    """Whether a worker should pass on this report of ``run_id``: its first, its last (``done >=
+    total``) and otherwise at most one every :data:`PROGRESS_EVERY_S` seconds."""
+    now = time.monotonic()
+    last = _last_report.get(run_id)
+    finished = done >= total
+    if last is not None and not finished and now - last < PROGRESS_EVERY_S:
+        return False
+    if finished:
+        _last_report.pop(run_id, None)
+    else:
+        _last_report[run_id] = now
+    return True
+
+
+@dataclass(frozen=True)
+class FileProgress:
+    """A pool worker's progress callback (picklable), ``(run_id, done, total)``: writes
+    ``<directory>/<run_id>.json`` atomically, throttled (:func:`report_due`). Never raises, and does
+    nothing once the sweep has removed the directory (a worker never creates it)."""
+
+    directory: str
+
+    def __call__(self, run_id: str, done: float, total: float) -> None:
+        try:
+            if not report_due(run_id, done, total):
+                return
+            d = Path(self.directory)
+            tmp = d / f".{run_id}.{os.getpid()}.tmp"
+            tmp.write_text(json.dumps({"done": float(done), "total": float(total)}))
+            os.replace(tmp, d / f"{run_id}.json")
+        except Exception:   # progress is best effort: a full disk, a removed directory, odd numbers
+            pass
+
+
+class ProgressRelay:
+    """The sweep process's end of a progress channel: each report ``(run_id, done, total)``, from
+    whatever thread, goes to ``sink`` (under a lock), except reports of runs already
+    :meth:`finished` (a late report must not reopen a closed bar). ``sink.close(run_id)``, if the
+    sink has it, is called when a run finishes."""
+
+    def __init__(self, sink: Callable[[str, float, float], None]) -> None:
+        self.sink = sink
+        self._lock = threading.Lock()
+        self._finished: set[str] = set()
+
+    def report(self, run_id: str, done: float, total: float) -> None:
+        with self._lock:
+            if run_id in self._finished:
+                return
+            try:
+                self.sink(run_id, float(done), float(total))
+            except Exception:
+                pass
+
+    def finished(self, run_id: str) -> None:
+        with self._lock:
+            self._finished.add(run_id)
+            close = getattr(self.sink, "close", None)
+            if close is not None:
+                try:
+                    close(run_id)
+                except Exception:
+                    pass
+        self._forget(run_id)
+
+    def _forget(self, run_id: str) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+class FileProgressRelay(ProgressRelay):
+    """Reads the pool workers' reports (:class:`FileProgress`) every :data:`PROGRESS_POLL_S`
+    seconds on a daemon thread; :meth:`close` stops it and removes the directory."""
+
+    def __init__(self, directory: Path, sink: Callable[[str, float, float], None]) -> None:
+        super().__init__(sink)
+        self.directory = Path(directory)
+        self._seen: dict[str, tuple[float, float]] = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._watch, name="monostress-progress", daemon=True)
+        self._thread.start()
+
+    def _watch(self) -> None:
+        while not self._stop.wait(PROGRESS_POLL_S):
+            self.poll()
+
+    def poll(self) -> None:
+        try:
+            names = sorted(os.listdir(self.directory))
+        except OSError:
+            return
+        for name in names:
+            if name.startswith(".") or not name.endswith(".json"):
+                continue
+            run_id = name[:-len(".json")]
+            try:
+                got = json.loads((self.directory / name).read_text())
+                report = (float(got["done"]), float(got["total"]))
+            except (OSError, ValueError, KeyError, TypeError):
+                continue
+            if self._seen.get(run_id) != report:
+                self._seen[run_id] = report
+                self.report(run_id, *report)
+
+    def _forget(self, run_id: str) -> None:
+        try:
+            (self.directory / f"{run_id}.json").unlink()
+        except OSError:
+            pass
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5)
+        shutil.rmtree(self.directory, ignore_errors=True)
+
+
 @dataclass
 class ProcessExecutor:
     """:func:`run_specs` as an executor object: in-process for ``jobs == 1``, else a spawn pool."""
@@ -374,6 +520,16 @@ class ProcessExecutor:
     def run_specs(self, run: Callable, specs: Iterable[RunSpec],
                   schemas: Mapping[str, Any] | None = None) -> Iterator[Outcome]:
         return run_specs(run, specs, schemas, self.jobs)
+
+    def progress_channel(self, store_root: str | os.PathLike,
+                         sink: Callable[[str, float, float], None]) -> tuple[Callable, ProgressRelay]:
+        """For runs in pool workers: ``(reporter, relay)``, the workers' picklable progress callback
+        and the sweep process's end, which calls ``sink(run_id, done, total)`` (the module
+        docstring); close the relay when the sweep ends."""
+        d = Path(store_root) / PROGRESS_DIR
+        shutil.rmtree(d, ignore_errors=True)
+        d.mkdir(parents=True, exist_ok=True)
+        return FileProgress(str(d)), FileProgressRelay(d, sink)
 
 
 def _terminate_workers(pool: ProcessPoolExecutor) -> None:

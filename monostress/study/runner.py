@@ -73,7 +73,8 @@ class SweepRun:
     run: Callable
     checkpoints: str | None = None      # the store's root (absolute), or None: no checkpoints
     checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY
-    progress: Callable[[str, float, float], None] | None = None   # in-process only: (run_id, done, total)
+    progress: Callable[[str, float, float], None] | None = None   # (run_id, done, total): the bars in-process,
+    #                                          the executor's reporter in workers (progress_channel)
     trajectory_every: int = 0           # > 0: a trajectory frame every so many steps, into the store
 
     def __call__(self, spec: RunSpec):
@@ -109,13 +110,20 @@ def _trajectory(bound: SweepRun, spec: RunSpec, checkpoint: CheckpointFile | Non
 
 class _RunBars:
     """One progress bar per run, in the run's own unit (strain for sd), with an ETA; shown only
-    once the run has taken ``delay`` seconds (0: at once, as ``monostress simulate`` does)."""
+    once the run has taken ``delay`` seconds (0: at once, as ``monostress simulate`` does). Called
+    from this thread (runs in-process) or a relay's thread (runs in workers): serialised by a
+    lock."""
 
     def __init__(self, file, delay: float):
         self.file, self.delay = file, delay
         self.bars: dict[str, Any] = {}
+        self._lock = threading.RLock()
 
     def __call__(self, run_id: str, done: float, total: float) -> None:
+        with self._lock:
+            self._update(run_id, done, total)
+
+    def _update(self, run_id: str, done: float, total: float) -> None:
         from tqdm import tqdm
         bar = self.bars.get(run_id)
         if bar is None:
@@ -128,10 +136,11 @@ class _RunBars:
             self.close(run_id)
 
     def close(self, run_id: str | None = None) -> None:
-        for rid in [run_id] if run_id else list(self.bars):
-            bar = self.bars.pop(rid, None)
-            if bar is not None:
-                bar.close()
+        with self._lock:
+            for rid in [run_id] if run_id else list(self.bars):
+                bar = self.bars.pop(rid, None)
+                if bar is not None:
+                    bar.close()
 
 
 def plan_sweep(config: SweepConfig, store: RunStore, *, force: bool = False) -> Plan:
@@ -144,16 +153,20 @@ def run_sweep(config: SweepConfig, store: RunStore, *, jobs: int | None = None, 
               progress: bool = True, progress_file: IO[str] | None = None,
               on_start: Callable[[SweepResult], None] | None = None, executor: Any = None,
               checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY, run_progress_after: float = 60.0,
-              trajectory_every: int = 0) -> SweepResult:
+              trajectory_every: int = 0,
+              on_run_progress: Callable[[str, float, float], None] | None = None) -> SweepResult:
     """Run the missing runs of ``config`` into ``store`` (see the module docstring). Holds the
     store's lock throughout; never raises for a failing run (it is recorded as failed).
     ``on_start(result)`` is called once the plan is made, before anything runs. ``executor``:
     an object with ``name``, ``scheduler`` and ``run_specs(run, specs, schemas)`` (default: a
     :class:`ProcessExecutor` of ``jobs`` workers); the caller opens and closes it. Long runs
     checkpoint into the store every ``checkpoint_every`` units of progress (strain units for sd).
-    A run executed in this process that takes longer than ``run_progress_after`` seconds gets
-    its own progress bar (``monostress simulate`` passes 0). With ``trajectory_every`` > 0 every
-    run writes a GSD trajectory into the store, a frame every so many steps."""
+    A run that takes longer than ``run_progress_after`` seconds gets its own progress bar (strain
+    done / total, ETA; ``monostress simulate`` passes 0), in this process or in a worker of the
+    pool or of dask (whose reports the executor's ``progress_channel`` brings back, about once a
+    second). ``on_run_progress(run_id, done, total)``, if given, receives those reports instead
+    of the bars. With ``trajectory_every`` > 0 every run writes a GSD trajectory into the store,
+    a frame every so many steps."""
     from tqdm import tqdm
 
     kind = config.kind_obj
@@ -178,12 +191,23 @@ def run_sweep(config: SweepConfig, store: RunStore, *, jobs: int | None = None, 
         bar = tqdm(total=len(todo), desc=config.name, unit="run", file=progress_file or sys.stderr,
                    disable=not progress or not todo, dynamic_ncols=True, mininterval=0.5, smoothing=0.05)
         in_process = getattr(executor, "name", "") == "process" and getattr(executor, "jobs", 0) == 1
-        run_bars = _RunBars(progress_file or sys.stderr, run_progress_after) if progress and in_process else None
-        run = SweepRun(kind.run, str(Path(store.root).resolve()), checkpoint_every, run_bars, trajectory_every)
+        root = str(Path(store.root).resolve())
+        sink = on_run_progress
+        if sink is None and progress and todo:
+            sink = _RunBars(progress_file or sys.stderr, run_progress_after)
+        reporter, relay = sink, None
+        if sink is not None and not in_process:   # runs in workers: their reports come back through the executor
+            channel = getattr(executor, "progress_channel", None)
+            reporter, relay = channel(root, sink) if channel is not None and todo else (None, None)
+        run = SweepRun(kind.run, root, checkpoint_every, reporter, trajectory_every)
         outcomes = executor.run_specs(run, todo, kind.tables)
         signals = _Interrupts()
         try:
             for out in outcomes:
+                if relay is not None:
+                    relay.finished(out.run_id)
+                elif isinstance(sink, _RunBars):
+                    sink.close(out.run_id)
                 spec = specs[out.run_id]
                 with signals.deferred():   # a run is stored and counted together, or not at all
                     store.write_run(RunRecord(
@@ -203,9 +227,11 @@ def run_sweep(config: SweepConfig, store: RunStore, *, jobs: int | None = None, 
             result.lost = str(exc)
         finally:
             outcomes.close()
+            if relay is not None:
+                relay.close()
             bar.close()
-            if run_bars is not None:
-                run_bars.close()
+            if isinstance(sink, _RunBars):
+                sink.close()
             signals.restore()
     result.wall_time_s = time.perf_counter() - t0
     return result
