@@ -6,7 +6,8 @@ import click
 
 from ..errors import InputError
 
-NUMBERS = ["2", "3", "4", "5", "clusters", "tradeoff"]
+NUMBERS = ["2", "3", "4", "5", "clusters", "tradeoff", "finite-size", "dense", "cluster-distribution", "parts"]
+BEYOND = ("finite-size", "dense", "cluster-distribution", "parts")
 
 
 class FigureInputError(click.ClickException):
@@ -30,7 +31,8 @@ def _os_message(exc: OSError, out_dir: str) -> str:
 @click.command("figure")
 @click.argument("number", type=click.Choice(NUMBERS))
 @click.option("--store", "store_dir", type=click.Path(file_okay=False), default=None,
-              help="Run store directory [default: results/store; results/tradeoff for tradeoff].")
+              help="Run store directory [default: results/store; results/tradeoff for tradeoff; "
+                   "results/beyond/store for finite-size, dense, cluster-distribution, parts].")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default="results/figures",
               show_default=True, help="Directory for fig<N>.png, .pdf and .csv.")
 @click.option("--where", "where", multiple=True, metavar="NAME=VALUE",
@@ -54,6 +56,10 @@ def figure(number, store_dir, out_dir, where, sweep, model_version, html) -> Non
     5         N1/(mu gammadot) against c, likewise
     clusters  mean cluster size <m> at c = 0.4, N = 100 against zeta (sd runs)
     tradeoff  error against cost of every numerical knob (configs/tradeoff*.toml)
+    finite-size           eta, N1, N2 against 1/N with the N -> inf extrapolation (sd runs)
+    dense                 eta (fit to (c_J - c)^-beta), N1, contacts, split steps against c
+    cluster-distribution  n_m, <m>, largest cluster, spanning against c (sd runs + trajectories)
+    parts                 eta, N1, N2 and their three sources against c (sd runs)
     """
     try:
         if html and number != "tradeoff":
@@ -61,6 +67,10 @@ def figure(number, store_dir, out_dir, where, sweep, model_version, html) -> Non
         if number == "tradeoff":
             from ..figures.tradeoff import DEFAULT_STORE, make_figure
             paths = make_figure(store_dir or DEFAULT_STORE, out_dir, where=where, sweep=sweep, html=html)
+        elif number in BEYOND:
+            from ..figures.beyond import DEFAULT_STORE, make_figure
+            paths = make_figure(number, store_dir or DEFAULT_STORE, out_dir, where=where, sweep=sweep,
+                                model_version=model_version)
         elif number in ("2", "3"):
             from ..figures.dilute import make_figure
             paths = make_figure(int(number), store_dir or "results/store", out_dir, where=where, sweep=sweep,

@@ -1,0 +1,723 @@
+"""Figures of the study beyond the paper's reach (issue 12): finite-size scaling, the dense
+regime, cluster statistics and the stress parts, from the ``sd`` runs of a run store (and, for
+the cluster statistics, the runs' GSD trajectories); no physics is computed here beyond fits and
+the cluster counts of :mod:`monostress.sd.clusters`.
+
+Selection and pooling. The ok ``sd`` runs are selected as for the other figures
+(:func:`monostress.study.query.filter_runs`: ``--where``, ``--sweep``, one model version). Runs at
+one point (c, zeta, nu, n) that differ in a setting (e.g. ``contact`` exact / paper in
+``configs/n1_origin.toml``) are kept apart as *variants* (``variant`` = "contact=paper", empty when
+nothing differs); a setting that differs only between points (dt or the block length between
+cell sizes) does not split a series. At each point and variant the block means of all runs
+(the seeds) are pooled (:func:`monostress.study.analysis.pool_blocks`): ``value`` their mean,
+``std`` their standard deviation, ``sem = std / sqrt(count)``. Error bars are ± ``sem``, the
+standard error of the pooled mean (the figures 4–5 of the paper draw ± std instead); fits are
+weighted with ``sem``. ``blocks_short`` counts the runs at a point whose blocks are shorter than
+two autocorrelation times (``result.blocks_short``, the per-run check of ``monostress.stats``).
+
+Figures (each ``<stem>.png``, ``.pdf`` and ``.csv`` plus the tables named):
+
+- ``finite_size``: eta, N1, N2 against 1/N per (c, zeta, nu). Fit: weighted least squares of
+  y = y_inf + s / N, weights w = 1 / sem^2 (the model of leading finite-size corrections of a
+  periodic cell in 1/N, i.e. in 1/L^2 at fixed c; the fit tests it through chi^2).
+  Normal equations: with X = [1, 1/N], the estimate is (X^T W X)^-1 X^T W y and its covariance
+  C = (X^T W X)^-1 (absolute errors: the block errors taken as known); chi^2 = sum w (y - fit)^2
+  on dof = points - 2. ``intercept_err`` = sqrt(C_00); ``intercept_err_scaled`` multiplies it by
+  sqrt(chi^2/dof) when that exceeds 1 (the Birge ratio: errors inflated to the scatter). Two
+  points give an exact line (dof 0, no chi^2). ``rel_change_100`` = y(N=100)/y(N=25) - 1 with its
+  propagated error, the paper's check (section 3.2: N = 100 raises eta by under 2 % and N1 by
+  up to 7 %). Table ``finite_size_fits.csv``.
+- ``dense``: eta (log scale), N1, the coordination number z = 2 M / N (M = force-carrying
+  contacts, the blocks' ``contacts``; each contact has two spheres) and the fraction of split
+  steps (``result.substeps / result.steps`` per run: extra half steps per step, averaged over
+  the runs) against c, one series per (zeta, nu, n). Fit per series, weighted nonlinear least
+  squares (``scipy.optimize.curve_fit``, sigma = sem, absolute_sigma=True) of
+  eta = A (c_J - c)^(-beta) with c_J > max c, best of starts beta = 1, 2, 3; refused (a note in
+  the table) with fewer than 4 points. Compared with the square-lattice limit pi/4 and the
+  paper's estimate c_J (1 - 12 zeta) ~ pi/4 / (1 + 12 zeta) (section 3.2: jamming when
+  c (1 + 12 zeta) = c_J), and ``delta_cj`` = c_J - c_J(smallest zeta) at the same nu, n. The time
+  step of each point (``setting.dt``) is a CSV column. The fraction of sticking contacts is not a
+  stored result: it is computed from a run's GSD trajectory (bond type ``sticking``) when it has
+  one, else left empty (said in ``dense_notes.csv``). Table ``dense_fits.csv``.
+- ``cluster_distribution``: per c, from the frames of the runs' trajectories inside the
+  averaging window (after ``discard``, whole blocks only): n_m, the number of clusters of m
+  spheres per sphere pooled over frames and runs (:func:`monostress.sd.clusters.size_distribution`:
+  sum_m m n_m = 1, <m> = 1 / sum_m n_m = N / N_c, the paper's eq. 3.3), log-log; <m>(c) from the
+  stored series (the blocks' ``cluster``, every run) and from the frames; the largest cluster's
+  fraction and the spanning probability (the fraction of frames with a cluster that wraps the
+  cell, :func:`monostress.sd.clusters.spanning`), each a pooled block mean ± sem. Marked:
+  Bouillot et al. (1982)'s <m> = 2.0 at c = 0.4 and their very large cluster (most of 1000
+  spheres) at c >= 0.65, both as quoted in the paper's section 3.2. Table
+  ``cluster_distribution_nm.csv``.
+- ``stress_parts``: eta, N1, N2 and their three parts (docs/sd.md section 3: force-free
+  hydrodynamic stresslets, their response to the contact forces, the contact dipole) against c,
+  one column of panels per series (zeta, nu, n, variant). ``sum_check`` on the total rows:
+  total - (1 for eta, else 0) - sum of the parts (rounding only: every step satisfies it).
+
+Every figure also writes ``<stem>_notes.csv`` (item, note): what was left out and why.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..atomic import atomic_path
+from ..errors import InputError
+from ..stats import block_statistics, mean_error, n_blocks
+from ..study.analysis import POINT, pool_blocks, short_value
+from ..study.query import filter_runs
+from ..study.store import RunStore
+from .common import new_figure, nu_label, write_outputs
+
+KIND = "sd"
+NAMES = ("finite-size", "dense", "cluster-distribution", "parts")
+STEMS = {"finite-size": "finite_size", "dense": "dense", "cluster-distribution": "cluster_distribution",
+         "parts": "stress_parts"}
+DEFAULT_STORE = "results/beyond/store"
+HINTS = {"finite-size": "run the configs/finite_size_*.toml sweeps first (scripts/make_beyond_results.sh)",
+         "dense": "run the configs/dense*.toml sweeps first (scripts/make_beyond_results.sh)",
+         "cluster-distribution": "run configs/clusters_1024*.toml with trajectories first "
+                                 "(scripts/make_beyond_results.sh)",
+         "parts": "run `monostress sweep configs/n1_origin.toml` first"}
+SQUARE_LATTICE_CJ = math.pi / 4.0      # the paper's section 3.2 (Brady & Bossis 1985)
+ROUGH_JAMMING = 12.0                   # the paper's section 3.2: jamming at c (1 + 12 zeta) = c_J
+CLOSE_PACKING = math.pi / (2.0 * math.sqrt(3.0))
+BOUILLOT_C, BOUILLOT_M = 0.4, 2.0      # Bouillot et al. (1982) via the paper's section 3.2
+BOUILLOT_GIANT_C = 0.65                # ... a very large cluster at c >= 0.65 (1000 spheres)
+PAPER_N100 = {"eta": 0.02, "n1": 0.07}  # section 3.2: N = 100 raises eta by < 2 %, N1 by up to 7 %
+MIN_DENSE_POINTS = 4
+QUANTITY_LABELS = {"eta": r"$\eta/\mu$", "n1": r"$N_1/(\mu\dot\gamma)$", "n2": r"$N_2/(\mu\dot\gamma)$"}
+PARTS = ("hydro", "contact_hydro", "contact_force")
+PART_LABELS = {"total": "total", "hydro": "force-free stresslets (hydro)",
+               "contact_hydro": "stresslet response to contacts", "contact_force": "contact-force dipole"}
+SERIES = ["zeta", "nu", "n", "variant"]
+RUN_INFO = ["dt", "split_fraction", "split_fraction_std", "blocks_short", "runs"]
+
+
+# --------------------------------------------------------------------------------------------
+# Selection and pooling
+
+def _store(store) -> RunStore:
+    return store if isinstance(store, RunStore) else RunStore(store)
+
+
+def select_runs(store: RunStore, *, where: Sequence[str] = (), sweep: str | None = None,
+                model_version: str | None = None, hint: str = "") -> pd.DataFrame:
+    """The selected ok sd runs with a ``_variant`` column (module docstring)."""
+    runs = filter_runs(store, KIND, where=where, sweep=sweep, model_version=model_version,
+                       hint=hint or HINTS["parts"]).reset_index(drop=True)
+    compared = ["param.strain"] + [c for c in runs.columns if c.startswith("setting.")]
+    varying: list[str] = []
+    for _, g in runs.groupby([f"param.{k}" for k in POINT], sort=False, dropna=False):
+        if len(g) > 1:
+            varying += [c for c in compared if c not in varying and g[c].nunique(dropna=False) > 1]
+    varying = [c for c in compared if c in varying]
+    runs["_variant"] = [", ".join(f"{c.split('.', 1)[1]}={short_value(r[c])}" for c in varying)
+                        for _, r in runs.iterrows()] if varying else ""
+    return runs
+
+
+def _run_info(g: pd.DataFrame) -> dict:
+    steps = g["result.steps"].astype(float) if "result.steps" in g else pd.Series(np.nan, index=g.index)
+    sub = g["result.substeps"].astype(float) if "result.substeps" in g else pd.Series(np.nan, index=g.index)
+    frac = mean_error((sub / steps).to_numpy(float))
+    short = g["result.blocks_short"].astype(float) if "result.blocks_short" in g else pd.Series(0.0, index=g.index)
+    dts = sorted(set(g["setting.dt"].astype(float))) if "setting.dt" in g else [math.nan]
+    return {"dt": dts[0] if len(dts) == 1 else math.nan, "split_fraction": frac.mean,
+            "split_fraction_std": frac.std, "blocks_short": int((short.fillna(0.0) > 0).sum()), "runs": len(g)}
+
+
+def pooled(store: RunStore, runs: pd.DataFrame, quantities: Sequence[str]) -> pd.DataFrame:
+    """Pooled block means per point, variant and quantity (:func:`pool_blocks` columns, plus
+    ``variant`` and :data:`RUN_INFO`)."""
+    blocks = store.read_table(KIND, "blocks", runs["prov.run_id"])
+    out = []
+    for variant, g in runs.groupby("_variant", sort=True):
+        p = pool_blocks(g, blocks, quantities)
+        p["variant"] = variant
+        info = {tuple(float(v) for v in key): _run_info(h)
+                for key, h in g.groupby([f"param.{k}" for k in POINT], sort=False)}
+        for col in RUN_INFO:
+            p[col] = [info[(c, z, nu, float(n))][col] for c, z, nu, n in zip(p["c"], p["zeta"], p["nu"], p["n"])]
+        out.append(p)
+    return pd.concat(out, ignore_index=True)
+
+
+def _write_table(df: pd.DataFrame, out_dir, name: str) -> Path:
+    path = Path(out_dir) / name
+    with atomic_path(path) as tmp:
+        df.to_csv(tmp, index=False, float_format="%.17g")
+    return path
+
+
+def _notes(items: dict) -> pd.DataFrame:
+    return pd.DataFrame({"item": list(items), "note": list(items.values())})
+
+
+def _series_label(zeta, nu, n, variant, *, with_n=True) -> str:
+    s = rf"$\zeta={zeta:g}$, {nu_label(nu)}"
+    if with_n:
+        s += f", N={n}"
+    return s + (f", {variant}" if variant else "")
+
+
+# --------------------------------------------------------------------------------------------
+# Fits
+
+def linear_fit(x, y, err) -> dict:
+    """Weighted least squares of y = a + b x with weights 1/err^2 (module docstring): intercept,
+    slope, their errors and covariance, chi2, dof, chi2_dof, intercept_err_scaled; ``note``
+    says why there is no fit (fewer than 2 points with a finite positive error)."""
+    x, y, err = (np.asarray(v, dtype=float) for v in (x, y, err))
+    ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(err) & (err > 0)
+    nan = math.nan
+    out = {"points": int(ok.sum()), "intercept": nan, "intercept_err": nan, "slope": nan, "slope_err": nan,
+           "cov": nan, "chi2": nan, "dof": max(int(ok.sum()) - 2, 0), "chi2_dof": nan,
+           "intercept_err_scaled": nan, "note": ""}
+    if ok.sum() < 2 or len(set(x[ok])) < 2:
+        out["note"] = f"no fit: {int(ok.sum())} point(s) with a finite error (need 2 at distinct N)"
+        return out
+    x, y, w = x[ok], y[ok], 1.0 / err[ok] ** 2
+    X = np.stack([np.ones_like(x), x], axis=1)
+    cov = np.linalg.inv(X.T @ (w[:, None] * X))
+    beta = cov @ (X.T @ (w * y))
+    chi2 = float(np.sum(w * (y - X @ beta) ** 2))
+    dof = len(x) - 2
+    out.update(intercept=float(beta[0]), slope=float(beta[1]), intercept_err=math.sqrt(cov[0, 0]),
+               slope_err=math.sqrt(cov[1, 1]), cov=float(cov[0, 1]), chi2=chi2 if dof else nan)
+    out["chi2_dof"] = chi2 / dof if dof else nan
+    scale = math.sqrt(out["chi2_dof"]) if dof and out["chi2_dof"] > 1.0 else 1.0
+    out["intercept_err_scaled"] = out["intercept_err"] * scale
+    if not dof:
+        out["note"] = "two points: an exact line, no chi2"
+    return out
+
+
+def _power(c, A, cj, beta):
+    return A * (cj - c) ** (-beta)
+
+
+def power_law_fit(c, y, err, min_points: int = MIN_DENSE_POINTS) -> dict:
+    """Weighted nonlinear least squares of y = A (c_J - c)^(-beta) (module docstring): A, c_J,
+    beta with errors (absolute sigma), their correlation corr_cj_beta, chi2, dof, chi2_dof;
+    ``note`` says why there is no fit."""
+    from scipy.optimize import curve_fit
+
+    c, y, err = (np.asarray(v, dtype=float) for v in (c, y, err))
+    ok = np.isfinite(c) & np.isfinite(y) & np.isfinite(err) & (err > 0) & (y > 0)
+    nan = math.nan
+    out = {"points": int(ok.sum()), "A": nan, "A_err": nan, "c_j": nan, "c_j_err": nan, "beta": nan,
+           "beta_err": nan, "corr_cj_beta": nan, "chi2": nan, "dof": max(int(ok.sum()) - 3, 0), "chi2_dof": nan,
+           "note": ""}
+    if ok.sum() < min_points:
+        out["note"] = f"no fit: {int(ok.sum())} point(s) with a finite error, at least {min_points} needed"
+        return out
+    c, y, err = c[ok], y[ok], err[ok]
+    cmax = float(c.max())
+    lo, hi = [0.0, cmax + 1e-6, 0.0], [np.inf, CLOSE_PACKING, 20.0]
+    best = None
+    for beta0 in (1.0, 2.0, 3.0):
+        cj0 = min(cmax + 0.05, 0.5 * (cmax + CLOSE_PACKING))
+        A0 = float(np.median(y * (cj0 - c) ** beta0))
+        try:
+            p, cov = curve_fit(_power, c, y, p0=[A0, cj0, beta0], sigma=err, absolute_sigma=True,
+                               bounds=(lo, hi), maxfev=20000)
+        except (RuntimeError, ValueError):
+            continue
+        chi2 = float(np.sum(((y - _power(c, *p)) / err) ** 2))
+        if best is None or chi2 < best[2]:
+            best = (p, cov, chi2)
+    if best is None:
+        out["note"] = "no fit: curve_fit did not converge from any start"
+        return out
+    p, cov, chi2 = best
+    sd = np.sqrt(np.diag(cov))
+    dof = len(c) - 3
+    out.update(A=float(p[0]), A_err=float(sd[0]), c_j=float(p[1]), c_j_err=float(sd[1]), beta=float(p[2]),
+               beta_err=float(sd[2]), corr_cj_beta=float(cov[1, 2] / (sd[1] * sd[2])) if sd[1] * sd[2] > 0 else nan,
+               chi2=chi2, chi2_dof=chi2 / dof if dof else nan)
+    if not np.all(np.isfinite(sd)):
+        out["note"] = "fit degenerate: parameter errors undetermined"
+    elif p[1] >= CLOSE_PACKING - 1e-9 or p[2] >= hi[2] - 1e-9:
+        out["note"] = "fit at a bound (c_J at close packing or beta at 20): not a divergence in range"
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Finite size
+
+FS_POINT_COLUMNS = ["quantity", "c", "zeta", "nu", "n", "inv_n", "variant", "value", "std", "sem", "count", "seeds",
+                    "seed_list", "strain", "dt", "blocks_short", "model_version", "run_ids"]
+FS_FIT_COLUMNS = ["quantity", "c", "zeta", "nu", "variant", "n_values", "points", "intercept", "intercept_err",
+                  "intercept_err_scaled", "slope", "slope_err", "cov", "chi2", "dof", "chi2_dof",
+                  "rel_change_100", "rel_change_100_err", "paper_bound_100", "note"]
+
+
+def finite_size_data(pool: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    p = pool[pool["quantity"].isin(("eta", "n1", "n2")) & (pool["count"] > 0)].copy()
+    p["inv_n"] = 1.0 / p["n"].astype(float)
+    points = p.sort_values(["quantity", "zeta", "nu", "variant", "c", "n"], kind="stable")[FS_POINT_COLUMNS]
+    rows = []
+    for (q, c, zeta, nu, variant), g in points.groupby(["quantity", "c", "zeta", "nu", "variant"], sort=False):
+        fit = linear_fit(g["inv_n"], g["value"], g["sem"])
+        row = {"quantity": q, "c": c, "zeta": zeta, "nu": nu, "variant": variant,
+               "n_values": ";".join(str(int(n)) for n in sorted(g["n"])), **fit}
+        at = {int(n): r for n, r in zip(g["n"], g.to_dict("records"))}
+        row["rel_change_100"] = row["rel_change_100_err"] = math.nan
+        if 25 in at and 100 in at and at[25]["value"] != 0:
+            a, b = at[25], at[100]
+            ratio = b["value"] / a["value"]
+            row["rel_change_100"] = ratio - 1.0
+            row["rel_change_100_err"] = abs(ratio) * math.hypot(b["sem"] / b["value"] if b["value"] else math.nan,
+                                                                a["sem"] / a["value"])
+        row["paper_bound_100"] = PAPER_N100.get(q, math.nan)
+        rows.append(row)
+    return points.reset_index(drop=True), pd.DataFrame(rows, columns=FS_FIT_COLUMNS)
+
+
+def draw_finite_size(points: pd.DataFrame, fits: pd.DataFrame):
+    from matplotlib import colormaps
+
+    fig = new_figure(14.0, 4.8)
+    axes = fig.subplots(1, 3)
+    keys = sorted({(c, z, nu, v) for c, z, nu, v in zip(points["c"], points["zeta"], points["nu"],
+                                                         points["variant"])})
+    cmap = colormaps["viridis"]
+    colours = {k: cmap(0.85 * i / max(1, len(keys) - 1)) for i, k in enumerate(keys)}
+    xmax = float(points["inv_n"].max()) * 1.1 if len(points) else 0.05
+    for ax, q in zip(axes, ("eta", "n1", "n2")):
+        d = points[points["quantity"] == q]
+        for k in keys:
+            c, z, nu, v = k
+            g = d[(d["c"] == c) & (d["zeta"] == z) & (d["nu"] == nu) & (d["variant"] == v)]
+            if not len(g):
+                continue
+            col = colours[k]
+            ax.errorbar(g["inv_n"], g["value"], yerr=np.nan_to_num(g["sem"].to_numpy(float)), fmt="o", color=col,
+                        capsize=2.5, markersize=5, label=rf"$c={c:g}$, " + _series_label(z, nu, 0, v, with_n=False))
+            f = fits[(fits["quantity"] == q) & (fits["c"] == c) & (fits["zeta"] == z) & (fits["nu"] == nu)
+                     & (fits["variant"] == v)]
+            if len(f) and math.isfinite(f["intercept"].iloc[0]):
+                f = f.iloc[0]
+                xx = np.linspace(0.0, xmax, 50)
+                ax.plot(xx, f["intercept"] + f["slope"] * xx, "-", color=col, linewidth=1.0)
+                ax.errorbar([0.0], [f["intercept"]], yerr=[np.nan_to_num(f["intercept_err_scaled"])], fmt="*",
+                            color=col, markersize=10, capsize=3)
+        ax.set_xlim(-0.02 * xmax, xmax)
+        ax.set_xlabel(r"$1/N$ (star: extrapolation $N\to\infty$)")
+        ax.set_ylabel(QUANTITY_LABELS[q])
+        ax.grid(True, alpha=0.3)
+    axes[0].set_title("viscosity", fontsize="small")
+    axes[1].set_title("first normal stress difference", fontsize="small")
+    axes[2].set_title("second normal stress difference", fontsize="small")
+    handles, labels = axes[0].get_legend_handles_labels()
+    versions = ", ".join(sorted(points["model_version"].unique())) if len(points) else "-"
+    fig.legend(handles, labels, fontsize="small", frameon=False, loc="outside right upper",
+               title=f"model {versions}\nerror bars: ± sem of the pooled\nblock means; lines: weighted\n"
+                     f"least squares in 1/N", title_fontsize="x-small")
+    fig.suptitle("Finite-size scaling of the sheared monolayer", fontsize="medium")
+    return fig
+
+
+def make_finite_size(store, out_dir, *, where=(), sweep=None, model_version=None) -> list[Path]:
+    st = _store(store)
+    runs = select_runs(st, where=where, sweep=sweep, model_version=model_version, hint=HINTS["finite-size"])
+    points, fits = finite_size_data(pooled(st, runs, ("eta", "n1", "n2")))
+    if not len(points):
+        raise InputError(f"no selected sd runs with finite eta, N1, N2 block means ({HINTS['finite-size']})")
+    paths = write_outputs(draw_finite_size(points, fits), points, out_dir, "finite_size")
+    paths.append(_write_table(fits, out_dir, "finite_size_fits.csv"))
+    notes = {"error bars": "± sem = std / sqrt(count) of the block means pooled over seeds",
+             "fit": "weighted least squares y = y_inf + s/N, w = 1/sem^2; intercept_err from (X^T W X)^-1, "
+                    "intercept_err_scaled times sqrt(chi2/dof) when > 1",
+             "paper check": "rel_change_100 = y(100)/y(25) - 1; the paper (section 3.2) quotes < 2 % for eta and "
+                            "up to 7 % for N1 (paper_bound_100)"}
+    paths.append(_write_table(_notes(notes), out_dir, "finite_size_notes.csv"))
+    return paths
+
+
+# --------------------------------------------------------------------------------------------
+# Dense regime
+
+DENSE_POINT_COLUMNS = ["c", "zeta", "nu", "n", "variant", "eta", "eta_sem", "n1", "n1_sem", "n2", "n2_sem",
+                       "contacts", "contacts_sem", "contacts_per_sphere", "coordination", "coordination_sem",
+                       "sticking_fraction", "sticking_frames", "dt", "split_fraction", "split_fraction_std",
+                       "blocks_short", "runs", "seed_list", "strain", "model_version", "run_ids"]
+DENSE_FIT_COLUMNS = ["zeta", "nu", "n", "variant", "c_values", "points", "A", "A_err", "c_j", "c_j_err", "beta",
+                     "beta_err", "corr_cj_beta", "chi2", "dof", "chi2_dof", "c_j_minus_square_lattice",
+                     "c_j_paper_estimate", "delta_cj", "delta_cj_err", "note"]
+
+
+def _trajectory_frames(store: RunStore, run: pd.Series):
+    """The frames of a run's GSD trajectory inside its averaging window (after discard, whole
+    blocks), or None if the run has no trajectory."""
+    from ..trajectory import read_trajectory, trajectory_path
+
+    path = trajectory_path(store.root, run["prov.run_id"], KIND)
+    if not path.is_file():
+        return None
+    discard, block = float(run["setting.discard"]), float(run["setting.block"])
+    end = discard + n_blocks(float(run["param.strain"]), discard, block) * block
+    return [f for f in read_trajectory(path) if discard - 1e-9 <= f.strain < end - 1e-9]
+
+
+def sticking_fractions(store: RunStore, runs: pd.DataFrame) -> dict:
+    """run id -> (sticking contacts / contacts over the window's frames, frames) for runs with a
+    trajectory."""
+    out = {}
+    for _, r in runs.iterrows():
+        frames = _trajectory_frames(store, r)
+        if frames is None:
+            continue
+        contacts = sum(len(f.sticking) for f in frames)
+        stick = sum(int(np.sum(f.sticking)) for f in frames)
+        out[r["prov.run_id"]] = (stick / contacts if contacts else math.nan, len(frames))
+    return out
+
+
+def dense_data(pool: pd.DataFrame, sticking: dict | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    sticking = sticking or {}
+    rows = []
+    keys = ["c", "zeta", "nu", "n", "variant"]
+    for key, g in pool.groupby(keys, sort=True):
+        q = g.set_index("quantity")
+        row = dict(zip(keys, key))
+        for name in ("eta", "n1", "n2", "contacts"):
+            row[name] = float(q.loc[name, "value"]) if name in q.index else math.nan
+            row[f"{name}_sem"] = float(q.loc[name, "sem"]) if name in q.index else math.nan
+        n = float(row["n"])
+        row["contacts_per_sphere"] = row["contacts"] / n
+        row["coordination"], row["coordination_sem"] = 2.0 * row["contacts"] / n, 2.0 * row["contacts_sem"] / n
+        first = q.iloc[0]
+        ids = str(first["run_ids"]).split(";")
+        got = [sticking[i] for i in ids if i in sticking]
+        row["sticking_fraction"] = float(np.nanmean([s for s, _ in got])) if got else math.nan
+        row["sticking_frames"] = int(sum(f for _, f in got))
+        for col in ("dt", "split_fraction", "split_fraction_std", "blocks_short", "runs", "seed_list", "strain",
+                    "model_version", "run_ids"):
+            row[col] = first[col]
+        rows.append(row)
+    points = pd.DataFrame(rows, columns=DENSE_POINT_COLUMNS)
+    points = points[np.isfinite(points["eta"].to_numpy(float))].reset_index(drop=True)
+    fits = []
+    for (zeta, nu, n, variant), g in points.groupby(["zeta", "nu", "n", "variant"], sort=True):
+        g = g.sort_values("c")
+        fit = power_law_fit(g["c"], g["eta"], g["eta_sem"])
+        fits.append({"zeta": zeta, "nu": nu, "n": n, "variant": variant,
+                     "c_values": ";".join(f"{c:g}" for c in g["c"]), **fit,
+                     "c_j_minus_square_lattice": fit["c_j"] - SQUARE_LATTICE_CJ,
+                     "c_j_paper_estimate": SQUARE_LATTICE_CJ / (1.0 + ROUGH_JAMMING * zeta)})
+    fits = pd.DataFrame(fits, columns=[c for c in DENSE_FIT_COLUMNS if c not in ("delta_cj", "delta_cj_err")])
+    fits["delta_cj"] = fits["delta_cj_err"] = math.nan
+    for (nu, n, variant), g in fits.groupby(["nu", "n", "variant"], sort=False):
+        ref = g.sort_values("zeta").iloc[0]
+        for i in g.index:
+            fits.loc[i, "delta_cj"] = fits.loc[i, "c_j"] - ref["c_j"]
+            same = fits.loc[i, "zeta"] == ref["zeta"] and math.isfinite(fits.loc[i, "c_j"])
+            fits.loc[i, "delta_cj_err"] = 0.0 if same else math.hypot(fits.loc[i, "c_j_err"], ref["c_j_err"])
+    return points, fits[DENSE_FIT_COLUMNS]
+
+
+def draw_dense(points: pd.DataFrame, fits: pd.DataFrame):
+    from matplotlib import colormaps
+
+    fig = new_figure(13.0, 8.0)
+    axes = fig.subplots(2, 2).ravel()
+    keys = sorted({(z, nu, n, v) for z, nu, n, v in zip(points["zeta"], points["nu"], points["n"],
+                                                         points["variant"])})
+    cmap = colormaps["tab10"]
+    styles = {k: (cmap(i % 10), "os^vDP<>"[i % 8]) for i, k in enumerate(keys)}
+    panels = (("eta", "eta_sem", r"viscosity $\eta/\mu$"), ("n1", "n1_sem", QUANTITY_LABELS["n1"]),
+              ("coordination", "coordination_sem", r"contacts per sphere $z = 2M/N$"),
+              ("split_fraction", "split_fraction_std", "split steps per step (substeps / steps)"))
+    for ax, (col, err, label) in zip(axes, panels):
+        for k in keys:
+            z, nu, n, v = k
+            g = points[(points["zeta"] == z) & (points["nu"] == nu) & (points["n"] == n) & (points["variant"] == v)]
+            g = g.sort_values("c")
+            colour, marker = styles[k]
+            ax.errorbar(g["c"], g[col], yerr=np.nan_to_num(g[err].to_numpy(float)), fmt=marker, color=colour,
+                        capsize=2.5, markersize=5, linestyle="none" if col == "eta" else "-", linewidth=0.8,
+                        label=_series_label(z, nu, n, v))
+            if col == "eta":
+                f = fits[(fits["zeta"] == z) & (fits["nu"] == nu) & (fits["n"] == n) & (fits["variant"] == v)]
+                if len(f) and math.isfinite(f["c_j"].iloc[0]):
+                    f = f.iloc[0]
+                    cc = np.linspace(float(g["c"].min()) - 0.01, min(float(g["c"].max()) + 0.5 * (f["c_j"] - float(
+                        g["c"].max())), f["c_j"] - 1e-3), 100)
+                    ax.plot(cc, _power(cc, f["A"], f["c_j"], f["beta"]), "-", color=colour, linewidth=1.0)
+                    ax.axvline(f["c_j"], color=colour, linestyle=":", linewidth=0.8)
+        ax.set_xlabel(r"area fraction $c$")
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_yscale("log")
+    axes[0].axvline(SQUARE_LATTICE_CJ, color="black", linestyle="--", linewidth=0.9)
+    axes[0].annotate(r"$\pi/4$", (SQUARE_LATTICE_CJ, 0.95), xycoords=("data", "axes fraction"), fontsize="small")
+    axes[0].set_title(r"fits $\eta = A(c_J - c)^{-\beta}$ (dotted: $c_J$)", fontsize="small")
+    handles, labels = axes[0].get_legend_handles_labels()
+    versions = ", ".join(sorted(points["model_version"].unique())) if len(points) else "-"
+    fig.legend(handles, labels, fontsize="small", frameon=False, loc="outside right upper",
+               title=f"model {versions}\nerror bars: ± sem (split steps:\n± std over runs)",
+               title_fontsize="x-small")
+    fig.suptitle("The dense regime towards jamming", fontsize="medium")
+    return fig
+
+
+def make_dense(store, out_dir, *, where=(), sweep=None, model_version=None) -> list[Path]:
+    st = _store(store)
+    runs = select_runs(st, where=where, sweep=sweep, model_version=model_version, hint=HINTS["dense"])
+    stick = sticking_fractions(st, runs)
+    points, fits = dense_data(pooled(st, runs, ("eta", "n1", "n2", "contacts")), stick)
+    if not len(points):
+        raise InputError(f"no selected sd runs with a finite eta ({HINTS['dense']})")
+    paths = write_outputs(draw_dense(points, fits), points, out_dir, "dense")
+    paths.append(_write_table(fits, out_dir, "dense_fits.csv"))
+    notes = {
+        "fit": f"eta = A (c_J - c)^-beta, scipy curve_fit with sigma = sem, absolute_sigma=True, c_J in "
+               f"(max c, pi/(2 sqrt 3)); no fit below {MIN_DENSE_POINTS} points (the note column says so)",
+        "c_j_paper_estimate": "pi/4 / (1 + 12 zeta): the paper's section 3.2, jamming at c (1 + 12 zeta) = pi/4",
+        "contacts": "the stored contacts (blocks, result.contacts_mean) count force-carrying contacts M, i.e. "
+                    "pairs; contacts_per_sphere = M/N, coordination = 2M/N (plotted)",
+        "split steps": "result.substeps / result.steps per run (extra half steps per step), mean and std over the "
+                       "runs at a point; dt is setting.dt",
+        "sticking_fraction": ("not a stored result of sd runs; computed from GSD trajectories (bond type "
+                              "'sticking') for runs that have one: "
+                              f"{len(stick)} of {len(runs)} runs here" + ("" if stick else "; empty")),
+    }
+    paths.append(_write_table(_notes(notes), out_dir, "dense_notes.csv"))
+    return paths
+
+
+# --------------------------------------------------------------------------------------------
+# Cluster statistics
+
+CL_POINT_COLUMNS = ["c", "zeta", "nu", "n", "variant", "mean_size", "mean_size_sem", "mean_size_frames",
+                    "largest_fraction", "largest_fraction_sem", "spanning_probability", "spanning_probability_sem",
+                    "spans_b1_probability", "spans_b2_probability", "frames", "runs_with_trajectory", "runs",
+                    "seed_list", "strain", "model_version", "run_ids"]
+NM_COLUMNS = ["c", "zeta", "nu", "n", "variant", "m", "n_m", "clusters", "frames", "spheres"]
+FRAME_VALUES = ("largest_fraction", "spans", "spans_b1", "spans_b2")
+
+
+def run_cluster_frames(store: RunStore, run: pd.Series):
+    """(block table of FRAME_VALUES, [labels per frame]) of a run's trajectory window, or None."""
+    from ..sd.clusters import frame_statistics
+
+    frames = _trajectory_frames(store, run)
+    if frames is None:
+        return None
+    stats = [frame_statistics(f.pos, f.box, f.tilt) for f in frames]
+    strain = np.array([f.strain for f in frames], dtype=float)
+    values = {k: np.array([s[k] for s in stats], dtype=float) for k in FRAME_VALUES}
+    blocks = block_statistics(strain, values, float(run["setting.discard"]), float(run["setting.block"]),
+                              float(run["param.strain"]))
+    return blocks, [s["labels"] for s in stats]
+
+
+def cluster_data(store: RunStore, runs: pd.DataFrame, pool: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    from ..sd.clusters import size_distribution
+
+    per_run = {r["prov.run_id"]: run_cluster_frames(store, r) for _, r in runs.iterrows()}
+    rows, nm_rows = [], []
+    keys = ["c", "zeta", "nu", "n", "variant"]
+    for _, p in pool[pool["quantity"] == "cluster"].iterrows():
+        ids = str(p["run_ids"]).split(";")
+        got = [per_run[i] for i in ids if per_run.get(i) is not None]
+        row = {k: p[k] for k in keys}
+        row.update(mean_size=p["value"], mean_size_sem=p["sem"], runs=int(p["runs"]), runs_with_trajectory=len(got),
+                   seed_list=p["seed_list"], strain=p["strain"], model_version=p["model_version"],
+                   run_ids=p["run_ids"])
+        labels = [lab for _, labs in got for lab in labs]
+        row["frames"] = len(labels)
+        blocks = pd.concat([b for b, _ in got], ignore_index=True) if got else pd.DataFrame(columns=FRAME_VALUES)
+        for col, name in (("largest_fraction", "largest_fraction"), ("spans", "spanning_probability")):
+            m = mean_error(blocks[col] if len(blocks) else ())
+            row[name], row[f"{name}_sem"] = m.mean, m.sem
+        for col in ("spans_b1", "spans_b2"):
+            row[f"{col}_probability"] = mean_error(blocks[col] if len(blocks) else ()).mean
+        if labels:
+            m, nm, counts = size_distribution(labels)
+            row["mean_size_frames"] = 1.0 / nm.sum()
+            for mi, ni, ci in zip(m, nm, counts):
+                if ci:
+                    nm_rows.append({**{k: p[k] for k in keys}, "m": int(mi), "n_m": float(ni), "clusters": int(ci),
+                                    "frames": len(labels), "spheres": int(sum(len(x) for x in labels))})
+        else:
+            row["mean_size_frames"] = math.nan
+        rows.append(row)
+    points = pd.DataFrame(rows, columns=CL_POINT_COLUMNS).sort_values(["zeta", "nu", "n", "variant", "c"])
+    return points.reset_index(drop=True), pd.DataFrame(nm_rows, columns=NM_COLUMNS)
+
+
+def draw_clusters(points: pd.DataFrame, nm: pd.DataFrame):
+    from matplotlib import colormaps
+
+    fig = new_figure(13.0, 8.0)
+    ax_nm, ax_m, ax_big, ax_span = fig.subplots(2, 2).ravel()
+    cs = sorted(set(points["c"]))
+    cmap = colormaps["plasma"]
+    colours = {c: cmap(0.85 * i / max(1, len(cs) - 1)) for i, c in enumerate(cs)}
+    series = sorted({(z, nu, n, v) for z, nu, n, v in zip(points["zeta"], points["nu"], points["n"],
+                                                           points["variant"])})
+    for k, g in nm.groupby(["c", "zeta", "nu", "n", "variant"], sort=True):
+        lab = rf"$c={k[0]:g}$" + ("" if len(series) == 1 else ", " + _series_label(*k[1:]))
+        ax_nm.loglog(g["m"], g["n_m"], "o-", color=colours[k[0]], markersize=3.5, linewidth=0.9, label=lab)
+    if not len(nm):
+        ax_nm.text(0.5, 0.5, "no trajectories in the selection", transform=ax_nm.transAxes, ha="center",
+                   va="center", color="0.4")
+    ax_nm.set_xlabel("cluster size $m$")
+    ax_nm.set_ylabel(r"$n_m$ (clusters of size $m$ per sphere)")
+    ax_nm.set_title(r"size distribution (gap $< 0.1a$), frames pooled", fontsize="small")
+    if len(nm):
+        ax_nm.legend(fontsize="x-small", frameon=False)
+    for i, k in enumerate(series):
+        g = points[(points["zeta"] == k[0]) & (points["nu"] == k[1]) & (points["n"] == k[2])
+                   & (points["variant"] == k[3])]
+        lab = _series_label(*k)
+        ax_m.errorbar(g["c"], g["mean_size"], yerr=np.nan_to_num(g["mean_size_sem"].to_numpy(float)), fmt="o-",
+                      capsize=2.5, markersize=5, linewidth=0.9, label=lab + " (stored series)")
+        if np.isfinite(g["mean_size_frames"].to_numpy(float)).any():
+            ax_m.plot(g["c"], g["mean_size_frames"], "x", color="0.3", label="trajectory frames" if i == 0 else None)
+        ax_big.errorbar(g["c"], g["largest_fraction"], yerr=np.nan_to_num(g["largest_fraction_sem"].to_numpy(float)),
+                        fmt="o-", capsize=2.5, markersize=5, linewidth=0.9, label=lab)
+        ax_span.errorbar(g["c"], g["spanning_probability"],
+                         yerr=np.nan_to_num(g["spanning_probability_sem"].to_numpy(float)), fmt="o-", capsize=2.5,
+                         markersize=5, linewidth=0.9, label=lab)
+    ax_m.plot([BOUILLOT_C], [BOUILLOT_M], "*", color="black", markersize=13,
+              label=r"Bouillot et al. 1982: $\langle m\rangle = 2.0$ at $c = 0.4$")
+    ax_m.set_ylabel(r"mean cluster size $\langle m\rangle = N/N_c$")
+    ax_m.legend(fontsize="x-small", frameon=False)
+    for ax in (ax_big, ax_span):
+        ax.axvspan(BOUILLOT_GIANT_C, max(max(cs, default=0.7) + 0.02, 0.76), color="0.85", zorder=0,
+                   label=r"Bouillot et al. 1982: very large cluster at $c \geq 0.65$" if ax is ax_big else None)
+        ax.set_ylim(-0.03, 1.03)
+    ax_big.set_ylabel("largest cluster / N")
+    ax_big.legend(fontsize="x-small", frameon=False)
+    ax_span.set_ylabel("spanning probability (frames with a wrapping cluster)")
+    for ax in (ax_m, ax_big, ax_span):
+        ax.set_xlabel(r"area fraction $c$")
+        ax.grid(True, alpha=0.3)
+    ax_nm.grid(True, which="major", alpha=0.3)
+    versions = ", ".join(sorted(points["model_version"].unique())) if len(points) else "-"
+    fig.suptitle(f"Cluster statistics (model {versions}; error bars: ± sem of pooled block means)",
+                 fontsize="medium")
+    return fig
+
+
+def make_cluster_distribution(store, out_dir, *, where=(), sweep=None, model_version=None) -> list[Path]:
+    st = _store(store)
+    runs = select_runs(st, where=where, sweep=sweep, model_version=model_version,
+                       hint=HINTS["cluster-distribution"])
+    points, nm = cluster_data(st, runs, pooled(st, runs, ("cluster",)))
+    if not len(points):
+        raise InputError(f"no selected sd runs ({HINTS['cluster-distribution']})")
+    paths = write_outputs(draw_clusters(points, nm), points, out_dir, "cluster_distribution")
+    paths.append(_write_table(nm, out_dir, "cluster_distribution_nm.csv"))
+    without = int((points["runs_with_trajectory"] < points["runs"]).sum())
+    notes = {"n_m": "clusters of size m per sphere: total count over the window's frames / total spheres; "
+                    "sum m n_m = 1, <m> = 1/sum n_m (eq. 3.3)",
+             "window": "frames with discard <= strain < the end of the last whole block",
+             "spanning": "a cluster wraps when a cycle of joined pairs has a nonzero lattice displacement "
+                         "(monostress.sd.clusters); spanning_probability = block mean of the frames' indicator",
+             "trajectories": f"{without} of {len(points)} points have runs without a trajectory (their n_m, "
+                             f"largest cluster and spanning come from the other runs or are empty)"}
+    paths.append(_write_table(_notes(notes), out_dir, "cluster_distribution_notes.csv"))
+    return paths
+
+
+# --------------------------------------------------------------------------------------------
+# Stress parts
+
+PART_POINT_COLUMNS = ["quantity", "part", "c", "zeta", "nu", "n", "variant", "value", "std", "sem", "count", "seeds",
+                      "sum_check", "dt", "blocks_short", "strain", "model_version", "run_ids"]
+
+
+def parts_data(pool: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for _, r in pool[pool["count"] > 0].iterrows():
+        q, _, part = r["quantity"].partition("_")
+        rows.append({**r.to_dict(), "quantity": q, "part": part or "total"})
+    df = pd.DataFrame(rows)
+    if not len(df):
+        return pd.DataFrame(columns=PART_POINT_COLUMNS)
+    df["sum_check"] = math.nan
+    for _, g in df.groupby(["quantity", "c", "zeta", "nu", "n", "variant"], sort=False):
+        tot = g[g["part"] == "total"]
+        parts = g[g["part"].isin(PARTS)]
+        if len(tot) == 1 and len(parts) == len(PARTS):
+            offset = 1.0 if tot["quantity"].iloc[0] == "eta" else 0.0
+            df.loc[tot.index, "sum_check"] = float(tot["value"].iloc[0]) - offset - float(parts["value"].sum())
+    order = {"total": 0, **{p: i + 1 for i, p in enumerate(PARTS)}}
+    df["_o"] = df["part"].map(order)
+    df["_q"] = df["quantity"].map({"eta": 0, "n1": 1, "n2": 2})
+    df = df.sort_values(["_q", "zeta", "nu", "n", "variant", "_o", "c"], kind="stable")
+    return df[PART_POINT_COLUMNS].reset_index(drop=True)
+
+
+def draw_parts(points: pd.DataFrame):
+    series = sorted({(z, nu, n, v) for z, nu, n, v in zip(points["zeta"], points["nu"], points["n"],
+                                                           points["variant"])})
+    fig = new_figure(3.4 * len(series) + 3.0, 9.0)
+    axes = np.asarray(fig.subplots(3, len(series), sharex=True, squeeze=False))
+    colours = {"total": "black", "hydro": "tab:blue", "contact_hydro": "tab:orange", "contact_force": "tab:green"}
+    for col, k in enumerate(series):
+        for row, q in enumerate(("eta", "n1", "n2")):
+            ax = axes[row, col]
+            d = points[(points["quantity"] == q) & (points["zeta"] == k[0]) & (points["nu"] == k[1])
+                       & (points["n"] == k[2]) & (points["variant"] == k[3])]
+            for part in ("total", *PARTS):
+                g = d[d["part"] == part].sort_values("c")
+                if not len(g):
+                    continue
+                y = g["value"].to_numpy(float) - (1.0 if q == "eta" and part == "total" else 0.0)
+                ax.errorbar(g["c"], y, yerr=np.nan_to_num(g["sem"].to_numpy(float)), fmt="o-",
+                            color=colours[part], markersize=4, capsize=2, linewidth=1.0,
+                            label=(r"total ($\eta - 1$ for $\eta$)" if part == "total" else PART_LABELS[part]))
+            ax.axhline(0.0, color="0.5", linewidth=0.6)
+            ax.grid(True, alpha=0.3)
+            if col == 0:
+                ax.set_ylabel(QUANTITY_LABELS[q] + (" − 1" if q == "eta" else ""))
+            if row == 0:
+                ax.set_title(_series_label(*k), fontsize="small")
+            if row == 2:
+                ax.set_xlabel(r"area fraction $c$")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    versions = ", ".join(sorted(points["model_version"].unique())) if len(points) else "-"
+    fig.legend(handles, labels, fontsize="small", frameon=False, loc="outside right upper",
+               title=f"model {versions}\nerror bars: ± sem of the\npooled block means", title_fontsize="x-small")
+    fig.suptitle("Where the stress comes from (docs/sd.md section 3)", fontsize="medium")
+    return fig
+
+
+def make_parts(store, out_dir, *, where=(), sweep=None, model_version=None) -> list[Path]:
+    st = _store(store)
+    runs = select_runs(st, where=where, sweep=sweep, model_version=model_version, hint=HINTS["parts"])
+    quantities = [f"{q}{p}" for q in ("eta", "n1", "n2") for p in ("", *(f"_{x}" for x in PARTS))]
+    points = parts_data(pooled(st, runs, quantities))
+    if not len(points[points["part"] != "total"]):
+        raise InputError("the selected sd runs have no stress parts (runs stored before the stress split; "
+                         f"{HINTS['parts']})")
+    paths = write_outputs(draw_parts(points), points, out_dir, "stress_parts")
+    notes = {"parts": "hydro: force-free stresslets (far field and lubrication); contact_hydro: the stresslets' "
+                      "response to the contact forces; contact_force: the contact dipole (docs/sd.md section 3)",
+             "sum_check": "total - (1 for eta) - sum of the three parts of the pooled means"}
+    paths.append(_write_table(_notes(notes), out_dir, "stress_parts_notes.csv"))
+    return paths
+
+
+# --------------------------------------------------------------------------------------------
+
+def make_figure(name: str, store: str | Path | RunStore, out_dir: str | Path, *, where: Sequence[str] = (),
+                sweep: str | None = None, model_version: str | None = None) -> list[Path]:
+    """Figure ``name`` (one of :data:`NAMES`) from the sd runs of ``store``; returns the paths written."""
+    make = {"finite-size": make_finite_size, "dense": make_dense, "cluster-distribution": make_cluster_distribution,
+            "parts": make_parts}
+    if name not in make:
+        raise InputError(f"figure {name!r}: allowed {', '.join(NAMES)}")
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    return make[name](store, out_dir, where=where, sweep=sweep, model_version=model_version)

@@ -1,0 +1,224 @@
+"""`monostress figure finite-size | dense | cluster-distribution | parts` (monostress.figures.beyond)
+on tiny hand-written stores (no simulation): the fits recover known parameters, the files are
+written, the CLI exits 0, and n_m from a hand-made GSD trajectory matches a hand count."""
+
+from __future__ import annotations
+
+import math
+from datetime import UTC, datetime
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from monostress.figures import beyond
+from monostress.sd.frames import Frame
+from monostress.study import RunRecord, RunSpec, RunStore
+from monostress.study import analysis as an
+
+E = 1e-4          # half spread of the block means around the exact value: sem = E sqrt(4/3) / 2
+
+
+def write_run(store, *, c, n, nu=0.0, zeta=1e-3, seed=1, strain=8.0, settings=None, blocks=None, results=None):
+    params = {"c": c, "zeta": zeta, "nu": nu, "n": n, "strain": strain, "seed": seed}
+    full = {**an._sd_defaults(), "discard": 0.0, "block": strain / 4.0, **(settings or {})}
+    spec = RunSpec.make("sd", "sd-1", params, full)
+    k = len(next(iter(blocks.values())))
+    b = pd.DataFrame({"block": np.arange(k), "strain_start": full["block"] * np.arange(k),
+                      "strain_end": full["block"] * (1 + np.arange(k)), **blocks})
+    series = pd.DataFrame({"step": [0], "strain": [0.0], "eta": [1.0], "n1": [0.0], "n2": [0.0], "contacts": [0],
+                           "min_gap": [0.1], "cluster": [1.0]})
+    res = {"eta": float(np.mean(blocks.get("eta", [1.0]))), "steps": 100.0, "substeps": 0.0, "blocks_short": 0.0,
+           **(results or {})}
+    store.write_run(RunRecord("sd", spec.run_id, "ok", spec.params, spec.settings, res,
+                              {"model_version": "sd-1", "timestamp_utc": datetime.now(UTC)},
+                              tables={"series": series, "blocks": b}))
+    return spec.run_id
+
+
+def spread(value):
+    return value + E * np.array([1.0, -1.0, 1.0, -1.0])
+
+
+def invoke(*args):
+    from monostress.cli.main import cli
+    return CliRunner().invoke(cli, [str(a) for a in args])
+
+
+# --------------------------------------------------------------------------------------------
+# Fits on their own
+
+
+def test_linear_fit_recovers_a_line_and_its_errors():
+    x = np.array([1 / 25, 1 / 100, 1 / 400, 1 / 1600])
+    f = beyond.linear_fit(x, 2.0 + 3.0 * x, np.full(4, 1e-3))
+    assert f["intercept"] == pytest.approx(2.0, abs=1e-12) and f["slope"] == pytest.approx(3.0, abs=1e-9)
+    # the covariance of weighted least squares, by hand: (X^T X)^-1 sigma^2
+    X = np.stack([np.ones(4), x], axis=1)
+    cov = np.linalg.inv(X.T @ X) * 1e-6
+    assert f["intercept_err"] == pytest.approx(math.sqrt(cov[0, 0]), rel=1e-10)
+    assert f["chi2"] == pytest.approx(0.0, abs=1e-12) and f["dof"] == 2
+    # scatter of 2 sigma around the line: chi2/dof = 4 and the scaled error doubles
+    g = beyond.linear_fit(x, 2.0 + 3.0 * x + 2e-3 * np.array([1, -1, 1, -1]), np.full(4, 1e-3))
+    assert g["chi2_dof"] > 1 and g["intercept_err_scaled"] == pytest.approx(g["intercept_err"] * math.sqrt(
+        g["chi2_dof"]), rel=1e-12)
+    assert "no fit" in beyond.linear_fit([0.04], [1.0], [0.1])["note"]
+
+
+def test_power_law_fit_recovers_c_j_and_beta_and_refuses_three_points():
+    c = np.array([0.60, 0.65, 0.70, 0.72, 0.74])
+    y = 0.5 * (0.78 - c) ** -1.5
+    f = beyond.power_law_fit(c, y, 1e-4 * y)
+    assert f["c_j"] == pytest.approx(0.78, abs=1e-6) and f["beta"] == pytest.approx(1.5, abs=1e-5)
+    assert f["A"] == pytest.approx(0.5, rel=1e-4) and 0 < f["c_j_err"] < 1e-3 and f["note"] == ""
+    assert "no fit" in beyond.power_law_fit(c[:3], y[:3], 1e-4 * y[:3])["note"]
+
+
+# --------------------------------------------------------------------------------------------
+# Finite size and dense from a store
+
+NS = (25, 100, 400, 1600)
+
+
+@pytest.fixture(scope="module")
+def fs_store(tmp_path_factory):
+    st = RunStore(tmp_path_factory.mktemp("beyond") / "fs")
+    for n in NS:
+        for c in (0.2, 0.4):
+            write_run(st, c=c, n=n, settings={"dt": 0.04 if n < 400 else 0.01},
+                      blocks={"eta": spread(2.0 + 3.0 / n), "n1": spread(-1.0 + 5.0 / n), "n2": spread(0.5)})
+    return st.root
+
+
+def test_finite_size_extrapolates_eta_2_plus_3_over_n_to_2(fs_store, tmp_path):
+    r = invoke("figure", "finite-size", "--store", fs_store, "--out", tmp_path)
+    assert r.exit_code == 0, r.output
+    for name in ("finite_size.png", "finite_size.pdf", "finite_size.csv", "finite_size_fits.csv",
+                 "finite_size_notes.csv"):
+        assert (tmp_path / name).stat().st_size > 0
+    pts = pd.read_csv(tmp_path / "finite_size.csv")
+    assert len(pts) == 3 * 2 * len(NS) and set(pts["n"]) == set(NS)
+    fits = pd.read_csv(tmp_path / "finite_size_fits.csv").set_index(["quantity", "c"])
+    sem = E * math.sqrt(4 / 3) / 2
+    for c in (0.2, 0.4):
+        eta = fits.loc[("eta", c)]
+        assert eta["intercept"] == pytest.approx(2.0, abs=1e-9) and eta["slope"] == pytest.approx(3.0, abs=1e-6)
+        assert 0 < eta["intercept_err"] < 2 * sem and eta["chi2_dof"] == pytest.approx(0.0, abs=1e-9)
+        assert fits.loc[("n1", c), "intercept"] == pytest.approx(-1.0, abs=1e-9)
+        assert eta["rel_change_100"] == pytest.approx((2 + 3 / 100) / (2 + 3 / 25) - 1, rel=1e-9)
+        assert eta["n_values"] == "25;100;400;1600" and eta["points"] == 4
+
+
+@pytest.fixture(scope="module")
+def dense_store(tmp_path_factory):
+    st = RunStore(tmp_path_factory.mktemp("beyond") / "dense")
+    for c in (0.60, 0.65, 0.70, 0.72, 0.74):
+        for seed in (1, 2):
+            eta = 0.5 * (0.78 - c) ** -1.5
+            write_run(st, c=c, n=400, seed=seed, blocks={"eta": spread(eta) if seed == 1 else eta * np.ones(4) +
+                                                         E * np.array([-1, 1, -1, 1]), "n1": spread(-c),
+                                                         "contacts": spread(400 * c)},
+                      results={"substeps": 10.0 * seed, "steps": 100.0})
+    for c in (0.60, 0.65, 0.70):        # a second series with three points: no fit
+        write_run(st, c=c, n=400, nu=10.0, blocks={"eta": spread(5.0 + c), "n1": spread(0.0), "contacts": spread(1.0)})
+    return st.root
+
+
+def test_dense_fits_the_power_law_and_says_why_not_with_three_points(dense_store, tmp_path):
+    r = invoke("figure", "dense", "--store", dense_store, "--out", tmp_path)
+    assert r.exit_code == 0, r.output
+    fits = pd.read_csv(tmp_path / "dense_fits.csv").set_index("nu")
+    f = fits.loc[0.0]
+    assert f["c_j"] == pytest.approx(0.78, abs=1e-5) and f["beta"] == pytest.approx(1.5, abs=1e-4)
+    assert f["c_j_minus_square_lattice"] == pytest.approx(0.78 - math.pi / 4, abs=1e-5)
+    assert f["c_j_paper_estimate"] == pytest.approx(math.pi / 4 / 1.012, rel=1e-12)
+    assert math.isnan(fits.loc[10.0, "c_j"]) and "no fit" in fits.loc[10.0, "note"]
+    pts = pd.read_csv(tmp_path / "dense.csv")
+    p = pts[(pts["nu"] == 0.0) & (pts["c"] == 0.7)].iloc[0]
+    assert p["coordination"] == pytest.approx(2 * 0.7, rel=1e-12) and p["contacts_per_sphere"] == pytest.approx(0.7)
+    assert p["split_fraction"] == pytest.approx(0.15) and p["runs"] == 2 and p["dt"] == 0.01
+    assert math.isnan(p["sticking_fraction"])          # no trajectories: not faked
+    notes = pd.read_csv(tmp_path / "dense_notes.csv").set_index("item")["note"]
+    assert "not a stored result" in notes["sticking_fraction"]
+
+
+# --------------------------------------------------------------------------------------------
+# Cluster distribution from a hand-made trajectory
+
+
+def frame(step, strain, pos, L, sticking):
+    k = len(sticking)
+    return Frame(step=step, strain=strain, box=L, tilt=0.0, pos=np.asarray(pos, float), angle=np.zeros(len(pos)),
+                 eta=1.0, n1=0.0, n2=0.0, contact_i=np.arange(k), contact_j=np.arange(k) + 1, lam=np.ones(k),
+                 t=np.zeros(k), sticking=np.asarray(sticking, bool))
+
+
+@pytest.fixture(scope="module")
+def cluster_store(tmp_path_factory):
+    from monostress.trajectory import open_trajectory, trajectory_path
+
+    st = RunStore(tmp_path_factory.mktemp("beyond") / "cl")
+    L = 10.0
+    chain = [[0.5 + 2.0 * k, 5.0] for k in range(5)] + [[5.0, 1.5]]            # sizes 5 (wraps along x), 1
+    pairs = [[1.0, 1.0], [3.05, 1.0], [1.0, 8.0], [3.05, 8.0], [6.0, 3.0], [8.0, 5.5]]   # sizes 2, 2, 1, 1
+    rid = write_run(st, c=0.3, n=6, strain=2.0, settings={"discard": 0.0, "block": 1.0},
+                    blocks={"eta": [2.0, 2.0], "cluster": [3.0, 1.5]})
+    with open_trajectory(trajectory_path(st.root, rid), precision="double") as sink:
+        sink(frame(0, 0.0, chain, L, [True, False]))
+        sink(frame(50, 1.0, pairs, L, [True, True]))
+        sink(frame(100, 2.0, chain, L, [False, False]))          # at the end of the run: outside the blocks
+    return st.root
+
+
+def test_cluster_distribution_counts_n_m_spanning_and_the_largest_cluster_by_hand(cluster_store, tmp_path):
+    r = invoke("figure", "cluster-distribution", "--store", cluster_store, "--out", tmp_path)
+    assert r.exit_code == 0, r.output
+    nm = pd.read_csv(tmp_path / "cluster_distribution_nm.csv")
+    # frames 0 and 1 (12 spheres): clusters of 1: 1 + 2, of 2: 2, of 5: 1
+    assert list(nm["m"]) == [1, 2, 5] and list(nm["clusters"]) == [3, 2, 1]
+    np.testing.assert_allclose(nm["n_m"], [3 / 12, 2 / 12, 1 / 12], rtol=1e-12)
+    assert set(nm["frames"]) == {2} and set(nm["spheres"]) == {12}
+    p = pd.read_csv(tmp_path / "cluster_distribution.csv").iloc[0]
+    assert p["spanning_probability"] == pytest.approx(0.5) and p["spanning_probability_sem"] == pytest.approx(0.5)
+    assert p["spans_b1_probability"] == pytest.approx(0.5) and p["spans_b2_probability"] == 0.0
+    assert p["largest_fraction"] == pytest.approx((5 / 6 + 2 / 6) / 2)
+    assert p["mean_size"] == pytest.approx(2.25) and p["mean_size_frames"] == pytest.approx(12 / 6)
+    assert p["frames"] == 2 and p["runs_with_trajectory"] == 1
+    for name in ("cluster_distribution.png", "cluster_distribution.pdf", "cluster_distribution_notes.csv"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+def test_dense_takes_the_sticking_fraction_from_a_trajectory(cluster_store, tmp_path):
+    assert invoke("figure", "dense", "--store", cluster_store, "--out", tmp_path).exit_code == 0
+    p = pd.read_csv(tmp_path / "dense.csv").iloc[0]
+    assert p["sticking_fraction"] == pytest.approx(3 / 4) and p["sticking_frames"] == 2
+
+
+# --------------------------------------------------------------------------------------------
+# Stress parts
+
+
+def test_parts_figure_pools_each_part_and_keeps_contact_methods_apart(tmp_path):
+    st = RunStore(tmp_path / "parts")
+    for contact, shift in (("exact", 0.0), ("paper", 0.5)):
+        for c in (0.5, 0.6):
+            h, ch, cf = 2.0 + c, -1.0 + shift, 0.5
+            write_run(st, c=c, n=25, settings={"contact": contact},
+                      blocks={"eta": spread(1.0 + h + ch + cf), "eta_hydro": spread(h), "eta_contact_hydro":
+                              spread(ch), "eta_contact_force": np.full(4, cf), "n1": spread(-c), "n1_hydro":
+                              spread(-c), "n1_contact_hydro": np.zeros(4), "n1_contact_force": np.zeros(4)})
+    r = invoke("figure", "parts", "--store", st.root, "--out", tmp_path / "out")
+    assert r.exit_code == 0, r.output
+    d = pd.read_csv(tmp_path / "out" / "stress_parts.csv", keep_default_na=False, na_values=[""])
+    assert set(d["variant"]) == {"contact=exact", "contact=paper"}
+    tot = d[(d["part"] == "total") & d["quantity"].isin(["eta", "n1"])]
+    assert len(tot) == 8 and np.all(np.abs(tot["sum_check"]) < 1e-12)
+    ch = d[(d["quantity"] == "eta") & (d["part"] == "contact_hydro") & (d["c"] == 0.6)].set_index("variant")
+    assert ch.loc["contact=paper", "value"] == pytest.approx(-0.5) and ch.loc["contact=exact", "value"] == -1.0
+    assert (tmp_path / "out" / "stress_parts.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_no_runs_is_one_line_and_exit_2(tmp_path):
+    r = invoke("figure", "finite-size", "--store", tmp_path / "none", "--out", tmp_path)
+    assert r.exit_code == 2 and "Error" in r.output
