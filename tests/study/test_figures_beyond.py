@@ -222,3 +222,28 @@ def test_parts_figure_pools_each_part_and_keeps_contact_methods_apart(tmp_path):
 def test_no_runs_is_one_line_and_exit_2(tmp_path):
     r = invoke("figure", "finite-size", "--store", tmp_path / "none", "--out", tmp_path)
     assert r.exit_code == 2 and "Error" in r.output
+
+
+# --------------------------------------------------------------------------------------------
+# The configs of the study load, with the grids their comments describe
+
+CONFIGS = {"finite_size_small": 32, "finite_size_400": 8, "finite_size_1600_a": 2, "finite_size_1600_b": 2,
+           "dense": 60, "clusters_1024": 4, "clusters_1024_dense": 3,
+           **{f"dense_z{z}_nu{nu}": 10 for z in ("1e-3", "1e-2") for nu in ("0", "0.5", "10")}}
+
+
+def test_the_beyond_configs_load_with_their_grid_sizes_and_the_dense_pieces_are_the_dense_grid():
+    from pathlib import Path
+
+    from monostress.study import expand, load_config
+
+    root = Path(__file__).resolve().parents[2] / "configs"
+    ids = {}
+    for name, size in CONFIGS.items():
+        runs = expand(load_config(root / f"{name}.toml"))
+        assert len(runs) == size, name
+        ids[name] = {r.run_id for r in runs}
+        assert {r.params["n"] for r in runs} <= {25, 100, 400, 1024, 1600}
+    pieces = set().union(*(v for k, v in ids.items() if k.startswith("dense_z")))
+    assert pieces == ids["dense"]
+    assert {r.params["c"] for r in expand(load_config(root / "dense.toml"))} == {0.6, 0.65, 0.7, 0.72, 0.74}
