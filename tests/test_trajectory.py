@@ -304,3 +304,23 @@ def test_flush_seconds_buffers_frames_until_close(tmp_path):
 
 def test_trajectory_path():
     assert trajectory_path("st", "abc").as_posix() == "st/trajectories/sd/abc.gsd"
+
+
+def test_a_sweep_writes_a_trajectory_beside_each_run(tmp_path, cli):
+    """``monostress sweep --trajectory-every K``: every run's GSD in the store, K steps apart plus
+    the last step; the run ids and numbers are those of a sweep without it."""
+    cfg = tmp_path / "t.toml"
+    cfg.write_text('kind = "sd"\nname = "traj"\n[axes]\nc = 0.3\nzeta = 1e-2\nnu = 0.0\nn = 4\nstrain = 0.2\n'
+                   'seed = [1, 2]\n[settings]\ndiscard = 0.0\nblock = 0.1\n')
+    code, out, err = cli("sweep", cfg, "--store", tmp_path / "s", "-j", "1", "--no-progress", "--trajectory-every", 5)
+    assert code == 0, err
+    plain = tmp_path / "plain"
+    assert cli("sweep", cfg, "--store", plain, "-j", "1", "--no-progress")[0] == 0
+    from monostress.study import RunStore
+    a, b = RunStore(tmp_path / "s").read_runs("sd"), RunStore(plain).read_runs("sd")
+    assert sorted(a["prov.run_id"]) == sorted(b["prov.run_id"])
+    key = "result.eta"
+    assert dict(zip(a["prov.run_id"], a[key])) == dict(zip(b["prov.run_id"], b[key]))
+    files = sorted((tmp_path / "s" / "trajectories" / "sd").glob("*.gsd"))
+    assert [f.stem for f in files] == sorted(a["prov.run_id"])
+    assert all(frame_count(f) == 5 for f in files)      # steps 0, 5, 10, 15 and the last (19)

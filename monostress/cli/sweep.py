@@ -105,8 +105,11 @@ def storage_failed(exc: OSError, cfg, store, res) -> None:
 @click.option("--checkpoint-every", type=click.FloatRange(min=0.0, min_open=True), default=10.0, show_default=True,
               metavar="UNITS", help="Long runs checkpoint into the store this often, in the kind's unit of "
                                     "progress (strain units for sd); a rerun resumes from there.")
+@click.option("--trajectory-every", type=click.IntRange(min=0), default=0, show_default=True, metavar="K",
+              help="K > 0: every run also writes a GSD trajectory, a frame every K steps, into the store "
+                   "(<store>/trajectories/<kind>/<run_id>.gsd; docs/study.md). Changes no number.")
 def sweep(config, store_dir, jobs, executor, scheduler, connect_timeout, force, dry_run, no_progress,
-          checkpoint_every) -> None:
+          checkpoint_every, trajectory_every) -> None:
     """Expand the grid of CONFIG (TOML), skip runs already stored with status ok, run the rest.
 
     Failed runs are recorded and retried by the next sweep; stored runs that are incomplete or
@@ -171,7 +174,7 @@ def sweep(config, store_dir, jobs, executor, scheduler, connect_timeout, force, 
     try:
         with ex:  # a dask local cluster is shut down here, a scheduler disconnected
             res = run_sweep(cfg, store, jobs=n_jobs, force=force, progress=not no_progress, on_start=started,
-                            executor=ex, checkpoint_every=checkpoint_every)
+                            executor=ex, checkpoint_every=checkpoint_every, trajectory_every=trajectory_every)
     except OSError as exc:
         storage_failed(exc, cfg, store, started_with[0] if started_with else None)
         return
