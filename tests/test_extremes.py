@@ -27,8 +27,15 @@ NUS = (0.0, 1e-3, 10.0, math.inf)
 
 def _advise(c, nu, dt=0.01, contact="exact"):
     return advise({"c": c, "nu": nu}, {"dt": dt, "contact": contact})
-CRIT = dilute.critical_gap()
-ZETA_NEAR_CRIT = 1.03 * CRIT
+NEAR_CRIT = "near-critical"   # 3 % above the critical roughness; computed when a test needs it, not at collection
+
+
+def crit() -> float:
+    return dilute.critical_gap()   # cached by the dilute package
+
+
+def zeta_of(zeta) -> float:
+    return 1.03 * crit() if zeta == NEAR_CRIT else zeta
 
 
 # --------------------------------------------------------------------------------------------
@@ -49,14 +56,15 @@ def test_every_function_is_finite_and_table_matches_direct_at_tiny_gaps():
 # Dilute theory
 
 def test_critical_gap_is_where_the_default_grid_says():
-    assert 4.3e-5 < CRIT < 4.5e-5
+    assert 4.3e-5 < crit() < 4.5e-5
 
 
-@pytest.mark.parametrize("zeta", [ZETA_NEAR_CRIT, 0.1], ids=["near-critical", "0.1"])
+@pytest.mark.parametrize("zeta", [NEAR_CRIT, 0.1], ids=["near-critical", "0.1"])
 def test_dilute_finite_and_monotone_in_friction(zeta):
     """k rises with nu (contact friction adds dissipation) and is continuous at both ends:
     nu = 1e-3 is within 1e-3 of nu = 0 and nu = 10 within 3e-3 of rolling (measured 2e-4 and
     2.7e-3 at zeta = 0.1)."""
+    zeta = zeta_of(zeta)
     out = [dilute.compute(zeta, nu) for nu in NUS]
     for r in out:
         for q in ("k", "n1", "n2"):
@@ -70,12 +78,12 @@ def test_dilute_finite_and_monotone_in_friction(zeta):
 def test_dilute_n1_vanishes_as_zeta_approaches_the_critical_gap():
     """Just above the critical roughness the contacting trajectories barely separate from the
     closed-orbit boundary, so the contact contribution, and N1 with it, goes to zero."""
-    n1 = [abs(dilute.compute(z, 0.0)["n1"]) for z in (ZETA_NEAR_CRIT, 1.2 * CRIT, 1e-3)]
+    n1 = [abs(dilute.compute(z, 0.0)["n1"]) for z in (zeta_of(NEAR_CRIT), 1.2 * crit(), 1e-3)]
     assert n1[0] < 1e-4 and n1[0] < n1[1] < n1[2]
 
 
 def test_dilute_refuses_at_and_below_the_critical_gap():
-    for zeta in (CRIT, 0.97 * CRIT):
+    for zeta in (crit(), 0.97 * crit()):
         with pytest.raises(InputError, match="critical roughness"):
             dilute.compute(zeta, 0.0)
 
@@ -96,22 +104,22 @@ def _check_run(out):
 
 SCENES = [  # (c, zeta, nu): the corners exercised on every CI run; the full product is slow
     (0.01, 0.1, 0.0),
-    (0.6, ZETA_NEAR_CRIT, 10.0),
+    (0.6, NEAR_CRIT, 10.0),
     (0.6, 0.1, 1e-3),
-    (0.3, ZETA_NEAR_CRIT, math.inf),
+    (0.3, NEAR_CRIT, math.inf),
 ]
 
 
 @pytest.mark.parametrize("c,zeta,nu", SCENES)
 def test_sd_corners_stay_finite_and_bounded(c, zeta, nu):
-    out = sim.simulate(c, zeta, nu, n=9, strain=0.6, seed=2, discard=0.0, block=0.2, **preset("sd", "fast"))
+    out = sim.simulate(c, zeta_of(zeta), nu, n=9, strain=0.6, seed=2, discard=0.0, block=0.2, **preset("sd", "fast"))
     _check_run(out)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("c", [0.01, 0.6])
 @pytest.mark.parametrize("nu", NUS)
-@pytest.mark.parametrize("zeta", [ZETA_NEAR_CRIT, 0.1], ids=["near-critical", "0.1"])
+@pytest.mark.parametrize("zeta", [NEAR_CRIT, 0.1], ids=["near-critical", "0.1"])
 def test_sd_full_product_paper_cell(c, zeta, nu):
     """N = 25, 2 strain units, `paper` settings. Rolling at c = 0.6 is outside the model's range
     (a ModelWarning); it must either finish within bounds or stop with a SimulationError."""
@@ -120,7 +128,7 @@ def test_sd_full_product_paper_cell(c, zeta, nu):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", sim.ModelWarning)
         try:
-            out = sim.simulate(c, zeta, nu, **kwargs)
+            out = sim.simulate(c, zeta_of(zeta), nu, **kwargs)
         except sim.SimulationError as exc:
             assert jams and "strain" in str(exc), exc
             out = None
