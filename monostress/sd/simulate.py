@@ -6,8 +6,10 @@ periodic cell at area fraction c (:func:`.cell.random_configuration`), shears it
 Lees-Edwards) for ``strain`` strain units with fixed-step RK4 (:func:`.integrate.rk4_step`), and
 returns the time series and block statistics of the bulk stress (docs/sd.md).
 
-Every velocity evaluation is one SD solve (:class:`.solve.System`) with the contact forces of
-the chosen method (:mod:`.contact`); the observables of a step are those of its first RK4 stage,
+Every velocity evaluation is one SD solve with the contact forces of the chosen method
+(:mod:`.contact`): dense (:class:`.solve.System`) or, with ``solver`` resolving to
+``"iterative"`` (:func:`.spec.solver_used`), :class:`.solve_iterative.IterativeSystem` with the
+matrix-free far field (docs/sd_scale_solve.md section 6); the observables of a step are those of its first RK4 stage,
 i.e. of the configuration at the start of the step: eta = Sigma_12, N1 = Sigma_11 - Sigma_22,
 N2 = Sigma_22 - Sigma_33 (hydrodynamic stresslets plus contact-force dipoles), the number of
 contacts carrying force, the smallest surface gap and (at saved steps) the mean cluster size
