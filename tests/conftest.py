@@ -28,6 +28,9 @@ HEAVY = (
     "tests/sd/test_farfield.py::test_symmetric_and_positive_definite",
     "tests/sd/test_farfield.py::test_direct_image_sum_agrees",
     "tests/test_trajectory.py::test_a_simulation_writes_a_trajectory",
+    # whole runs on both solver paths, and an iterative run killed and resumed
+    "tests/sd/test_solver_setting.py::test_a_run_on_the_iterative_path_follows_the_dense_run",
+    "tests/sd/test_solver_setting.py::test_an_iterative_run_resumes_bit_identically",
     # the pinned runs recomputed from scratch, every shipped config's run ids
     "tests/test_pinned.py",
     # dask LocalCluster start-ups and a scheduler's connect timeout
@@ -38,7 +41,10 @@ HEAVY = (
     "tests/study/test_dask.py::test_a_lost_scheduler_stops_the_sweep_keeping_finished_runs",
     "tests/reliability/test_executors.py::test_sd_runs_are_bit_identical_in_process_on_a_pool_and_on_dask_short",
     "tests/reliability/test_scheduler.py::test_a_web_server_as_scheduler_is_an_input_error_within_the_connect_timeout",
-    # sweeps in subprocesses and process pools: kill -9, SIGTERM, dying workers, a full disk
+    # sweeps in subprocesses and process pools: kill -9, SIGTERM, dying workers, a full disk;
+    # workers reporting progress (pool, dask), a migration killed at its renames
+    "tests/study/test_progress.py",
+    "tests/study/test_migrate.py::test_a_migration_killed_anywhere_loses_nothing_and_the_next_one_completes",
     "tests/study/test_sd_checkpoint.py",
     "tests/study/test_kill.py",
     "tests/reliability/test_orphans.py",
