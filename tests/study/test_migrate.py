@@ -7,14 +7,12 @@ nothing and the next one completes it; a read-only version-1 store is refused in
 from __future__ import annotations
 
 import json
-import math
 import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
-import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
@@ -27,20 +25,16 @@ KINDS = {"dilute": 4, "sd": 3, "toy": 2, "toy_series": 6}
 TABLES = (("sd", "blocks"), ("sd", "series"), ("toy_series", "series"))
 
 
-def _val(v):   # as tests/data/store_v1/dump_expected.py wrote them
-    if v is None or (isinstance(v, float) and math.isnan(v)):
-        return None
-    if isinstance(v, float):
-        return repr(v)
-    if isinstance(v, pd.Timestamp):
-        return v.isoformat()
-    if hasattr(v, "item"):
-        return _val(v.item())
-    return v
+def _dump_module():
+    """tests/data/store_v1/dump_expected.py (the script that wrote expected.json), as a module."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("dump_expected", V1 / "dump_expected.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
-def _records(df):
-    return [{c: _val(r[c]) for c in df.columns} for _, r in df.iterrows()]
+_records = _dump_module().records     # the values encoded as expected.json has them
 
 
 @pytest.fixture
