@@ -105,7 +105,15 @@ def corrupt(path: Path, how: str, column: str | None = None) -> None:
         raise ValueError(how)
 
 
-#: Sweep configs the reliability tests share: a toy grid, and a short SD run.
+#: Sweep configs the reliability tests share: a toy grid, the same grid of the kind with a
+#: series table, and a short SD run.
+TOY_SERIES = """
+kind = "toy_series"
+name = "series_grid"
+[axes]
+zeta = [1e-3, 1e-2, 1e-1]
+nu = [0.0, inf]
+"""
 TOY = """
 kind = "toy"
 name = "toy_grid"

@@ -15,20 +15,12 @@ import pytest
 from monostress.study import RunStore
 
 from .conftest import one_line, write
-from .stores import corrupt, run_file
-
-GRID = """
-kind = "toy_series"
-name = "series_grid"
-[axes]
-zeta = [1e-3, 1e-2, 1e-1]
-nu = [0.0, inf]
-"""
+from .stores import TOY_SERIES, corrupt, run_file
 
 
 @pytest.fixture
 def swept(cli, tmp_path):
-    cfg = write(tmp_path / "g.toml", GRID)
+    cfg = write(tmp_path / "g.toml", TOY_SERIES)
     code, out, err = cli("sweep", cfg, "--store", "st", "-j", "1", "--no-progress")
     assert code == 0, err
     return cfg, RunStore("st")

@@ -13,15 +13,7 @@ import pandas as pd
 from monostress.study import RunStore
 
 from .conftest import PLUGINS, REPO, subprocess_env, write
-from .stores import N_BLOCKS, run_file, sd_store
-
-TOY_SERIES = """
-kind = "toy_series"
-name = "series_grid"
-[axes]
-zeta = [1e-3, 1e-2, 1e-1]
-nu = [0.0, inf]
-"""
+from .stores import N_BLOCKS, TOY_SERIES, run_file, sd_store
 
 
 def _warnings(err: str) -> list[str]:
