@@ -20,7 +20,7 @@ from .integrate import State
 from .spec import STEP_COLUMNS
 
 #: Part of every signature: bump when the arrays change meaning.
-FORMAT = 6
+FORMAT = 7
 #: The columns of a saved series row.
 SERIES_COLUMNS = ("step", "strain", "eta", "n1", "n2", "contacts", "min_gap", "cluster")
 

@@ -321,6 +321,18 @@ class ContactSolution:
     def active(self) -> int:
         return int(np.count_nonzero(self.lam > 0.0))
 
+    def sticking(self, nu: float) -> np.ndarray:
+        """Per contact carrying force (``lam > 0``, in order): does it stick (or roll), i.e. is
+        its tangential force strictly inside the Coulomb bound, |t| < nu lam (within 1e-9
+        relative)? Never at nu = 0 (no friction: every contact slides); at nu = inf every
+        force-carrying contact sticks."""
+        lam = np.asarray(self.lam)[self.lam > 0.0]
+        if nu <= 0.0 or self.t is None:
+            return np.zeros(len(lam), dtype=bool)
+        t = np.asarray(self.t)[self.lam > 0.0]
+        bound = np.inf if np.isinf(nu) else nu * lam
+        return np.abs(t) < bound * (1.0 - 1e-9)
+
 
 def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *, dt: float = 0.01,
                    iterations: int = 3, tol: float = 1e-10, max_sweeps: int = 1000,

@@ -39,6 +39,4 @@ def contact_frame_arrays(sol, nu: float):
     ct = sol.contacts
     lam = np.asarray(sol.lam)[on]
     t = np.asarray(sol.t)[on] if sol.t is not None else np.zeros_like(lam)
-    bound = np.inf if np.isinf(nu) else nu * lam
-    sticking = (np.abs(t) < bound * (1.0 - 1e-9)) if nu > 0.0 else np.zeros(len(lam), dtype=bool)
-    return ct.i[on].astype(np.int64), ct.j[on].astype(np.int64), lam, t, sticking
+    return ct.i[on].astype(np.int64), ct.j[on].astype(np.int64), lam, t, sol.sticking(nu)

@@ -69,6 +69,7 @@ class Evaluation:
     n1: float
     n2: float
     contacts: int
+    sticking: int            # of those contacts, how many stick (|t| < nu lam)
     min_gap: float
     sweeps: int
     omega: np.ndarray = field(repr=False, default=None)       # rotation rates (N,)
@@ -141,7 +142,7 @@ class Model:
             self.solver_log.add(system.log.iterations)
         r = system.pairs[2]
         gaps = np.hypot(r[:, 0], r[:, 1]) - 2.0
-        return Evaluation(res.u, res.eta, res.n1, res.n2, sol.active,
+        return Evaluation(res.u, res.eta, res.n1, res.n2, sol.active, int(np.count_nonzero(sol.sticking(self.nu))),
                           float(gaps.min()) if len(gaps) else math.inf, sol.sweeps, res.omega, sol, res.parts)
 
 
@@ -337,7 +338,7 @@ def _summarise(cols, saved, cnt: Counters, s, steps: int, dt: float, box: float,
     series = pd.DataFrame(saved, columns=list(SERIES_COLUMNS))
     series["contacts"] = series["contacts"].astype(np.int64)
     series["step"] = series["step"].astype(np.int64)
-    values = {k: cols[k] for k in ("eta", "n1", "n2", "contacts")}
+    values = {k: cols[k] for k in ("eta", "n1", "n2", "contacts", "sticking")}
     blocks = block_statistics(strain_at, values, s.discard, s.block, steps * dt)
     # cluster sizes exist at saved steps only: their block means come from there
     cb = block_statistics(series["strain"].to_numpy(), {"cluster": series["cluster"].to_numpy()},
@@ -347,13 +348,16 @@ def _summarise(cols, saved, cnt: Counters, s, steps: int, dt: float, box: float,
     for name in spec.PART_COLUMNS:
         blocks[name] = parts[name].to_numpy()
     summary = {}
-    for name in ("eta", "n1", "n2", "contacts", "cluster", *spec.PART_COLUMNS):
+    for name in ("eta", "n1", "n2", "contacts", "sticking", "cluster", *spec.PART_COLUMNS):
         mean, err, std, _ = mean_error(blocks[name] if len(blocks) else (), skip_nan=False)
-        key = {"contacts": "contacts_mean", "cluster": "cluster_mean"}.get(name, name)
+        key = {"contacts": "contacts_mean", "sticking": "sticking_mean", "cluster": "cluster_mean"}.get(name, name)
         summary[key] = mean
-        if name != "contacts":
+        if name not in ("contacts", "sticking"):
             summary[f"{name}_err"] = err
             summary[f"{name}_std"] = std
+    # the fraction of force-carrying contacts that stick: docs/sd.md, "What a run reports"
+    summary["sticking_fraction"] = summary["sticking_mean"] / summary["contacts_mean"] \
+        if summary["contacts_mean"] > 0.0 else math.nan
     # independence of the blocks: integrated autocorrelation times (strain units) after the discard
     keep = strain_at >= s.discard - 1e-9
     tau = {name: autocorrelation_time(cols[name][keep]) * dt for name in ("eta", "n1")}

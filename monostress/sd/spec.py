@@ -96,7 +96,7 @@ PARTS = ("hydro", "contact_hydro", "contact_force")
 PART_COLUMNS = tuple(f"{q}_{p}" for q in ("eta", "n1", "n2") for p in PARTS)
 #: The per-step observables of a run (kept for the blocks and the autocorrelation check): those
 #: of the step's first evaluation, then the stress parts.
-OBSERVABLES = ("eta", "n1", "n2", "contacts", "min_gap")
+OBSERVABLES = ("eta", "n1", "n2", "contacts", "sticking", "min_gap")
 STEP_COLUMNS = (*OBSERVABLES, *PART_COLUMNS)
 
 
@@ -107,7 +107,7 @@ def _tables():
                         ("min_gap", pa.float64()), ("cluster", pa.float64())])
     blocks = pa.schema([("block", pa.int64()), ("strain_start", pa.float64()), ("strain_end", pa.float64()),
                         ("eta", pa.float64()), ("n1", pa.float64()), ("n2", pa.float64()),
-                        ("contacts", pa.float64()), ("cluster", pa.float64()),
+                        ("contacts", pa.float64()), ("sticking", pa.float64()), ("cluster", pa.float64()),
                         *((name, pa.float64()) for name in PART_COLUMNS)])
     return {"series": series, "blocks": blocks}
 
