@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 from importlib import resources
@@ -25,7 +26,7 @@ from importlib import resources
 import numba
 import numpy as np
 
-from ..cache import DiskCache, default_cache
+from ..cache import CACHE_ENV, DiskCache, default_cache
 from .functions import ALL_OUTPUTS, evaluate, far_series
 from .series import DATA_FILE
 
@@ -113,7 +114,14 @@ def build(spec: TableSpec = TableSpec()) -> HydroTable:
 def get_table(spec: TableSpec = TableSpec(), cache: DiskCache | None = None) -> HydroTable:
     """The table for ``spec``: from memory, else from ``cache`` (default: :func:`default_cache`),
     else built (and saved there)."""
-    return _get_table(spec, cache or default_cache())
+    if cache is None:   # the default cache, looked up once per location (a run asks every evaluation)
+        return _default_table(spec, os.environ.get(CACHE_ENV))
+    return _get_table(spec, cache)
+
+
+@lru_cache(maxsize=8)
+def _default_table(spec: TableSpec, _location: str | None) -> HydroTable:
+    return _get_table(spec, default_cache())
 
 
 @lru_cache(maxsize=8)
@@ -134,6 +142,7 @@ def _get_table(spec: TableSpec, cache: DiskCache) -> HydroTable:
 def forget_tables() -> None:
     """Drop the tables held in memory (the next :func:`get_table` reads its cache or rebuilds)."""
     _get_table.cache_clear()
+    _default_table.cache_clear()
 
 
 # --------------------------------------------------------------------------------------------
