@@ -36,9 +36,12 @@ Figures (each ``<stem>.png``, ``.pdf`` and ``.csv`` plus the tables named):
   the table) with fewer than 4 points. Compared with the square-lattice limit pi/4 and the
   paper's estimate c_J (1 - 12 zeta) ~ pi/4 / (1 + 12 zeta) (section 3.2: jamming when
   c (1 + 12 zeta) = c_J), and ``delta_cj`` = c_J - c_J(smallest zeta) at the same nu, n. The time
-  step of each point (``setting.dt``) is a CSV column. The fraction of sticking contacts is not a
-  stored result: it is computed from a run's GSD trajectory (bond type ``sticking``) when it has
-  one, else left empty (said in ``dense_notes.csv``). Table ``dense_fits.csv``.
+  step of each point (``setting.dt``) is a CSV column. The fraction of sticking contacts
+  (``sticking_fraction``): per block, the blocks' ``sticking`` over their ``contacts`` (runs
+  stored before runs counted sticking contacts have no ``sticking`` column and give NaN), pooled
+  like the other quantities; a second route, ``sticking_fraction_frames``, counts the contacts
+  marked sticking in a run's GSD trajectory frames inside the averaging window, when it has one
+  (said in ``dense_notes.csv``). Table ``dense_fits.csv``.
 - ``cluster_distribution``: per c, from the frames of the runs' trajectories inside the
   averaging window (after ``discard``, whole blocks only): n_m, the number of clusters of m
   spheres per sphere pooled over frames and runs (:func:`monostress.sd.clusters.size_distribution`:
@@ -132,10 +135,24 @@ def _run_info(g: pd.DataFrame) -> dict:
             "split_fraction_std": frac.std, "blocks_short": int((short.fillna(0.0) > 0).sum()), "runs": len(g)}
 
 
+def _sticking_fraction(blocks: pd.DataFrame) -> pd.Series:
+    if "sticking" not in blocks or "contacts" not in blocks:
+        return pd.Series(np.nan, index=blocks.index)
+    contacts = blocks["contacts"].astype(float)
+    return (blocks["sticking"].astype(float) / contacts).where(contacts > 0.0)
+
+
+#: Block quantities computed from the stored block columns before pooling.
+DERIVED = {"sticking_fraction": _sticking_fraction}
+
+
 def pooled(store: RunStore, runs: pd.DataFrame, quantities: Sequence[str]) -> pd.DataFrame:
     """Pooled block means per point, variant and quantity (:func:`pool_blocks` columns, plus
     ``variant`` and :data:`RUN_INFO`)."""
     blocks = store.read_table(KIND, "blocks", runs["prov.run_id"])
+    for name, derive in DERIVED.items():
+        if name in quantities:
+            blocks[name] = derive(blocks)
     out = []
     for variant, g in runs.groupby("_variant", sort=True):
         p = pool_blocks(g, blocks, quantities)
@@ -346,7 +363,8 @@ def make_finite_size(store, out_dir, *, where=(), sweep=None, model_version=None
 
 DENSE_POINT_COLUMNS = ["c", "zeta", "nu", "n", "variant", "eta", "eta_sem", "n1", "n1_sem", "n2", "n2_sem",
                        "contacts", "contacts_sem", "contacts_per_sphere", "coordination", "coordination_sem",
-                       "sticking_fraction", "sticking_frames", "dt", "split_fraction", "split_fraction_std",
+                       "sticking_fraction", "sticking_fraction_sem", "sticking_fraction_frames",
+                       "sticking_frames", "dt", "split_fraction", "split_fraction_std",
                        "blocks_short", "runs", "seed_list", "strain", "model_version", "run_ids"]
 DENSE_FIT_COLUMNS = ["zeta", "nu", "n", "variant", "c_values", "points", "A", "A_err", "c_j", "c_j_err", "beta",
                      "beta_err", "corr_cj_beta", "chi2", "dof", "chi2_dof", "c_j_minus_square_lattice",
@@ -387,7 +405,7 @@ def dense_data(pool: pd.DataFrame, sticking: dict | None = None) -> tuple[pd.Dat
     for key, g in pool.groupby(keys, sort=True):
         q = g.set_index("quantity")
         row = dict(zip(keys, key))
-        for name in ("eta", "n1", "n2", "contacts"):
+        for name in ("eta", "n1", "n2", "contacts", "sticking_fraction"):
             row[name] = float(q.loc[name, "value"]) if name in q.index else math.nan
             row[f"{name}_sem"] = float(q.loc[name, "sem"]) if name in q.index else math.nan
         n = float(row["n"])
@@ -396,7 +414,7 @@ def dense_data(pool: pd.DataFrame, sticking: dict | None = None) -> tuple[pd.Dat
         first = q.iloc[0]
         ids = str(first["run_ids"]).split(";")
         got = [sticking[i] for i in ids if i in sticking]
-        row["sticking_fraction"] = float(np.nanmean([s for s, _ in got])) if got else math.nan
+        row["sticking_fraction_frames"] = float(np.nanmean([s for s, _ in got])) if got else math.nan
         row["sticking_frames"] = int(sum(f for _, f in got))
         for col in ("dt", "split_fraction", "split_fraction_std", "blocks_short", "runs", "seed_list", "strain",
                     "model_version", "run_ids"):
@@ -426,14 +444,16 @@ def dense_data(pool: pd.DataFrame, sticking: dict | None = None) -> tuple[pd.Dat
 def draw_dense(points: pd.DataFrame, fits: pd.DataFrame):
     from matplotlib import colormaps
 
-    fig = new_figure(13.0, 8.0)
-    axes = fig.subplots(2, 2).ravel()
+    fig = new_figure(16.0, 8.0)
+    axes = fig.subplots(2, 3).ravel()
     keys = sorted({(z, nu, n, v) for z, nu, n, v in zip(points["zeta"], points["nu"], points["n"],
                                                          points["variant"])})
     cmap = colormaps["tab10"]
     styles = {k: (cmap(i % 10), "os^vDP<>"[i % 8]) for i, k in enumerate(keys)}
     panels = (("eta", "eta_sem", r"viscosity $\eta/\mu$"), ("n1", "n1_sem", QUANTITY_LABELS["n1"]),
+              ("n2", "n2_sem", QUANTITY_LABELS["n2"]),
               ("coordination", "coordination_sem", r"contacts per sphere $z = 2M/N$"),
+              ("sticking_fraction", "sticking_fraction_sem", r"sticking contacts ($|t| < \nu\lambda$) / contacts"),
               ("split_fraction", "split_fraction_std", "split steps per step (substeps / steps)"))
     for ax, (col, err, label) in zip(axes, panels):
         for k in keys:
@@ -472,7 +492,7 @@ def make_dense(store, out_dir, *, where=(), sweep=None, model_version=None) -> l
     st = _store(store)
     runs = select_runs(st, where=where, sweep=sweep, model_version=model_version, hint=HINTS["dense"])
     stick = sticking_fractions(st, runs)
-    points, fits = dense_data(pooled(st, runs, ("eta", "n1", "n2", "contacts")), stick)
+    points, fits = dense_data(pooled(st, runs, ("eta", "n1", "n2", "contacts", "sticking_fraction")), stick)
     if not len(points):
         raise InputError(f"no selected sd runs with a finite eta ({HINTS['dense']})")
     paths = write_outputs(draw_dense(points, fits), points, out_dir, "dense")
@@ -485,9 +505,11 @@ def make_dense(store, out_dir, *, where=(), sweep=None, model_version=None) -> l
                     "pairs; contacts_per_sphere = M/N, coordination = 2M/N (plotted)",
         "split steps": "result.substeps / result.steps per run (extra half steps per step), mean and std over the "
                        "runs at a point; dt is setting.dt",
-        "sticking_fraction": ("not a stored result of sd runs; computed from GSD trajectories (bond type "
-                              "'sticking') for runs that have one: "
-                              f"{len(stick)} of {len(runs)} runs here" + ("" if stick else "; empty")),
+        "sticking_fraction": "per block: the blocks' sticking / contacts (force-carrying contacts with |t| < nu "
+                             "lam), pooled over blocks and runs; NaN for runs stored before sticking was counted",
+        "sticking_fraction_frames": ("the same from GSD trajectory frames (bond type 'sticking') inside the "
+                                     f"averaging window, for runs that have one: {len(stick)} of {len(runs)} runs "
+                                     "here" + ("" if stick else "; empty")),
     }
     paths.append(_write_table(_notes(notes), out_dir, "dense_notes.csv"))
     return paths

@@ -118,7 +118,8 @@ def dense_store(tmp_path_factory):
             eta = 0.5 * (0.78 - c) ** -1.5
             write_run(st, c=c, n=400, seed=seed, blocks={"eta": spread(eta) if seed == 1 else eta * np.ones(4) +
                                                          E * np.array([-1, 1, -1, 1]), "n1": spread(-c),
-                                                         "contacts": spread(400 * c)},
+                                                         "contacts": spread(400 * c),
+                                                         "sticking": 0.25 * spread(400 * c)},
                       results={"substeps": 10.0 * seed, "steps": 100.0})
     for c in (0.60, 0.65, 0.70):        # a second series with three points: no fit
         write_run(st, c=c, n=400, nu=10.0, blocks={"eta": spread(5.0 + c), "n1": spread(0.0), "contacts": spread(1.0)})
@@ -138,9 +139,12 @@ def test_dense_fits_the_power_law_and_says_why_not_with_three_points(dense_store
     p = pts[(pts["nu"] == 0.0) & (pts["c"] == 0.7)].iloc[0]
     assert p["coordination"] == pytest.approx(2 * 0.7, rel=1e-12) and p["contacts_per_sphere"] == pytest.approx(0.7)
     assert p["split_fraction"] == pytest.approx(0.15) and p["runs"] == 2 and p["dt"] == 0.01
-    assert math.isnan(p["sticking_fraction"])          # no trajectories: not faked
+    assert p["sticking_fraction"] == pytest.approx(0.25, rel=1e-12) and p["sticking_fraction_sem"] < 1e-12
+    assert math.isnan(p["sticking_fraction_frames"])   # no trajectories: not faked
+    q = pts[(pts["nu"] == 10.0) & (pts["c"] == 0.7)].iloc[0]
+    assert math.isnan(q["sticking_fraction"])          # blocks without a sticking column: NaN, not 0
     notes = pd.read_csv(tmp_path / "dense_notes.csv").set_index("item")["note"]
-    assert "not a stored result" in notes["sticking_fraction"]
+    assert "0 of 13 runs" in notes["sticking_fraction_frames"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -192,7 +196,7 @@ def test_cluster_distribution_counts_n_m_spanning_and_the_largest_cluster_by_han
 def test_dense_takes_the_sticking_fraction_from_a_trajectory(cluster_store, tmp_path):
     assert invoke("figure", "dense", "--store", cluster_store, "--out", tmp_path).exit_code == 0
     p = pd.read_csv(tmp_path / "dense.csv").iloc[0]
-    assert p["sticking_fraction"] == pytest.approx(3 / 4) and p["sticking_frames"] == 2
+    assert p["sticking_fraction_frames"] == pytest.approx(3 / 4) and p["sticking_frames"] == 2
 
 
 # --------------------------------------------------------------------------------------------
