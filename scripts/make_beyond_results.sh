@@ -8,10 +8,10 @@
 #
 # A sweep resumes: runs already in the store are skipped, so the script can be stopped and rerun.
 # A sweep with failed runs (exit 1) is reported and the script carries on; it exits 1 at the end.
-# The cluster configs run through monostress.study.run_sweep with trajectory_every (GSD frames for
-# the cluster statistics; `monostress sweep` has no option for it). The committed store may be in
-# the version-1 layout: --figures-only then reads a migrated temporary copy and leaves it as it is;
-# a full run migrates it in place (as any sweep into it would).
+# The cluster configs write GSD trajectories (`monostress sweep --trajectory-every K`) for the
+# cluster statistics. configs/tradeoff_dense.toml (fast against paper above c = 0.6, the check
+# that decides where the dense regime may use the fast preset) goes to its own store,
+# results/tradeoff_dense.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -25,7 +25,7 @@ while [ $# -gt 0 ]; do
     case "$1" in
         --figures-only) FIGURES_ONLY=1 ;;
         -j) JOBS="$2"; shift ;;
-        -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
         *) echo "unknown argument: $1 (allowed: --figures-only, -j N)" >&2; exit 2 ;;
     esac
     shift
@@ -33,46 +33,29 @@ done
 status=0
 
 # --- the runs: config, then trajectory_every in steps (0: none) -----------------------------
-SWEEPS="n1_origin:0 finite_size_small:0 finite_size_400:0 finite_size_1600_a:0 finite_size_1600_b:0
-dense_z1e-3_nu0:0 dense_z1e-3_nu0.5:0 dense_z1e-3_nu10:0 dense_z1e-2_nu0:0 dense_z1e-2_nu0.5:0
-dense_z1e-2_nu10:0 clusters_1024:12 clusters_1024_dense:25"
+SWEEPS="n1_origin:0 contact_check:0 n1_knobs:0 finite_size_small:0 finite_size_400:0 finite_size_1600_a:0
+finite_size_1600_b:0 dense_z1e-3_nu0:0 dense_z1e-3_nu0.5:0 dense_z1e-3_nu10:0 dense_z1e-2_nu0:0
+dense_z1e-2_nu0.5:0 dense_z1e-2_nu10:0 clusters_1024:12 clusters_1024_dense:25"
 
 if [ "$FIGURES_ONLY" = 0 ]; then
-    mkdir -p "$STORE"
-    "$MS" db migrate --store "$STORE"
+    "$MS" sweep configs/tradeoff_dense.toml --store results/tradeoff_dense -j "$JOBS" \
+        || { echo "sweep tradeoff_dense: exit $?" >&2; status=1; }
     for item in $SWEEPS; do
         cfg=${item%%:*}; every=${item##*:}
         start=$(date +%s)
         echo "== sweep configs/$cfg.toml (trajectory_every=$every) ==" >&2
-        if [ "$every" = 0 ]; then
-            "$MS" sweep "configs/$cfg.toml" --store "$STORE" -j "$JOBS" || { echo "sweep $cfg: exit $?" >&2; status=1; }
-        else
-            "$PY" - "configs/$cfg.toml" "$STORE" "$JOBS" "$every" <<'PYEOF' || { echo "sweep $cfg: failed runs" >&2; status=1; }
-import sys
-from monostress.study import RunStore, load_config, run_sweep
-cfg, store, jobs, every = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
-res = run_sweep(load_config(cfg), RunStore(store), jobs=jobs, trajectory_every=every)
-sys.exit(1 if res.failed else 0)
-PYEOF
-        fi
+        "$MS" sweep "configs/$cfg.toml" --store "$STORE" -j "$JOBS" --trajectory-every "$every" \
+            || { echo "sweep $cfg: exit $?" >&2; status=1; }
         echo "   $cfg: $(( $(date +%s) - start )) s" >&2
     done
 fi
 
 # --- the figures ------------------------------------------------------------------------------
-READ="$STORE"
-if [ -d "$STORE/runs" ]; then            # version-1 layout: read a migrated copy, leave the store as it is
-    TMP=$(mktemp -d)
-    trap 'rm -rf "$TMP"' EXIT
-    cp -r "$STORE" "$TMP/store"
-    "$MS" db migrate --store "$TMP/store" >&2
-    READ="$TMP/store"
-fi
 for fig in parts finite-size dense cluster-distribution; do
-    if "$MS" figure "$fig" --store "$READ" --out "$OUT"; then :; else
+    if "$MS" figure "$fig" --store "$STORE" --out "$OUT"; then :; else
         rc=$?
         if [ "$rc" = 2 ]; then echo "figure $fig: no runs for it in the store (skipped)" >&2; else status=1; fi
     fi
 done
-"$PY" scripts/stress_parts_table.py "$READ" --csv "$OUT/n1_origin.csv" > /dev/null
+"$PY" scripts/stress_parts_table.py "$STORE" --csv "$OUT/n1_origin.csv" > /dev/null
 exit $status
