@@ -56,7 +56,7 @@ def compute(workdir: Path) -> dict:
                      "results": {k[7:]: _hex(row[k]) for k in df.columns
                                  if k.startswith("result.") and k[7:] not in TIMINGS and pd.notna(row[k])},
                      "tables": {}}
-            for table in (("series", "blocks") if kind == "sd" else ()):
+            for table in (("series", "blocks", "cluster_sizes") if kind == "sd" else ()):
                 t = _table(store, kind, rid, table)
                 if t is not None:
                     entry["tables"][table] = [[_hex(v) for v in r] for r in t.itertuples(index=False)]

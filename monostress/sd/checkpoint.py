@@ -20,9 +20,9 @@ from .integrate import State
 from .spec import STEP_COLUMNS
 
 #: Part of every signature: bump when the arrays change meaning.
-FORMAT = 7
+FORMAT = 8
 #: The columns of a saved series row.
-SERIES_COLUMNS = ("step", "strain", "eta", "n1", "n2", "contacts", "min_gap", "cluster")
+SERIES_COLUMNS = ("step", "strain", "eta", "n1", "n2", "contacts", "min_gap", "cluster", "largest", "spans")
 
 
 @dataclass
@@ -52,6 +52,7 @@ class Resume:
     saved: list
     counters: Counters
     warm: np.ndarray | None = None   # the iterative solver's warm start (its next shear solve's x0)
+    sizes: np.ndarray | None = None  # (N + 1,) clusters of each size m over the window's saved steps
 
 
 def pack(signature: str, r: Resume) -> dict[str, np.ndarray]:
@@ -63,6 +64,7 @@ def pack(signature: str, r: Resume) -> dict[str, np.ndarray]:
         **{f"col_{c}": r.columns[c][:r.k] for c in STEP_COLUMNS},
         **{f"counter_{f.name}": np.array(getattr(r.counters, f.name)) for f in fields(Counters)},
         "warm": np.zeros(0) if r.warm is None else np.asarray(r.warm, dtype=float),
+        "sizes": np.asarray(r.sizes, dtype=np.int64),
     }
 
 
@@ -84,6 +86,7 @@ def unpack(arrays, signature: str) -> Resume | None:
                       columns={c: np.asarray(arrays[f"col_{c}"]) for c in STEP_COLUMNS},
                       saved=[tuple(row) for row in np.asarray(arrays["saved"])],
                       counters=counters,
-                      warm=np.array(arrays["warm"], dtype=float) if np.size(arrays["warm"]) else None)
+                      warm=np.array(arrays["warm"], dtype=float) if np.size(arrays["warm"]) else None,
+                      sizes=np.array(arrays["sizes"], dtype=np.int64))
     except (KeyError, ValueError, TypeError):
         return None

@@ -35,11 +35,12 @@ import pandas as pd
 
 from ..errors import InputError, OverlapError
 from ..runcontext import NO_CONTEXT, RunContext
-from ..stats import autocorrelation_time, block_statistics, mean_error
+from ..stats import autocorrelation_time, block_statistics, mean_error, n_blocks
 from . import spec
 from .cell import box_side, mean_cluster_size, random_configuration, reset_strain
 from .checkpoint import FORMAT as CHECKPOINT_FORMAT
 from .checkpoint import SERIES_COLUMNS, STEP_COLUMNS, Counters, Resume, pack, unpack
+from .clusters import cluster_sizes, frame_statistics
 from .contact import TOUCH, ContactSolution, candidates, candidates_among, lag, push_apart, solve_contacts
 from .farfield import ewald_setup
 from .frames import Frame, contact_frame_arrays
@@ -163,8 +164,9 @@ class SolverCounts:
 @dataclass
 class SimOutput:
     """``summary``: one mapping of numbers; ``series``: saved steps; ``blocks``: block means;
-    ``final``: the last centres; ``steps``: per-step eta, n1, n2, contacts, min_gap. As a study
-    run's output: ``results`` (the summary) and ``tables`` (series and blocks)."""
+    ``final``: the last centres; ``steps``: per-step eta, n1, n2, contacts, sticking, min_gap and
+    the stress parts; ``cluster_sizes``: the cluster-size histogram of the averaging window. As a
+    study run's output: ``results`` (the summary) and ``tables`` (series, blocks, cluster_sizes)."""
 
     summary: dict
     series: pd.DataFrame
@@ -176,9 +178,11 @@ class SimOutput:
     def results(self) -> dict:
         return self.summary
 
+    cluster_sizes: pd.DataFrame = field(repr=False, default=None)
+
     @property
     def tables(self) -> dict:
-        return {"series": self.series, "blocks": self.blocks}
+        return {"series": self.series, "blocks": self.blocks, "cluster_sizes": self.cluster_sizes}
 
 
 def simulate(c: float, zeta: float, nu: float, n: int = 25, strain: float = 200.0, seed: int = 1, *,
@@ -265,15 +269,18 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, ctx: Ru
     box = model.box
     velocity = _FirstStage(model)
     r = Resume(0, State(np.array(pos0, dtype=float), float(gamma0), 0.0), 0,
-               {k: np.empty(steps) for k in STEP_COLUMNS}, [], Counters())
+               {k: np.empty(steps) for k in STEP_COLUMNS}, [], Counters(), sizes=np.zeros(len(pos0) + 1, np.int64))
     sink = ctx.checkpoint
     found = unpack(sink.load(), signature) if sink is not None else None
     if found is not None:
         for name in STEP_COLUMNS:
             r.columns[name][:found.k] = found.columns[name]
-        r = Resume(found.k, found.state, found.model_step, r.columns, found.saved, found.counters, found.warm)
+        r = Resume(found.k, found.state, found.model_step, r.columns, found.saved, found.counters, found.warm,
+                   found.sizes)
         model._step = r.model_step
-    k0, cnt, cols, saved = r.k, r.counters, r.columns, r.saved
+    k0, cnt, cols, saved, sizes = r.k, r.counters, r.columns, r.saved, r.sizes
+    # the averaging window of the cluster-size histogram: discard <= strain < the last whole block's end
+    window = (s.discard - 1e-9, s.discard + n_blocks(steps * dt, s.discard, s.block) * s.block - 1e-9)
     state = r.state
     every = max(1, int(round(ctx.checkpoint_every / dt)))
     if model.far_every > 1:
@@ -301,8 +308,12 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, ctx: Ru
                 cols[f"{q}_{part}"][k] = ev.parts[part][i]
         cnt.contact_nonconverged += ev.sweeps < 0
         if k % s.save_every == 0:
+            tilt = reset_strain(state.gamma)
+            cl = frame_statistics(state.pos, box, tilt)
             saved.append((k, state.time, ev.eta, ev.n1, ev.n2, ev.contacts, ev.min_gap,
-                          mean_cluster_size(state.pos, box, reset_strain(state.gamma))))
+                          mean_cluster_size(state.pos, box, tilt), cl["largest_fraction"], cl["spans"]))
+            if window[0] <= state.time < window[1]:
+                sizes += np.bincount(cluster_sizes(cl["labels"]), minlength=len(sizes))
         pos = new.pos
         if not (np.all(np.isfinite(pos)) and math.isfinite(ev.eta)):
             raise SimulationError(f"non-finite positions or stress at step {k + 1} (strain {new.time:.6g})")
@@ -318,12 +329,23 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, ctx: Ru
             ctx.progress((k + 1) * dt, steps * dt)
         if sink is not None and (k + 1) % every == 0 and k + 1 < steps:
             _count(cnt, model, wall0 + time.perf_counter() - t0, cpu0 + time.process_time() - c0)
-            sink.save(pack(signature, Resume(k + 1, state, model._step, cols, saved, cnt, model.warm)))
+            sink.save(pack(signature, Resume(k + 1, state, model._step, cols, saved, cnt, model.warm, sizes)))
     _count(cnt, model, wall0 + time.perf_counter() - t0, cpu0 + time.process_time() - c0)
     out = _summarise(cols, saved, cnt, s, steps, dt, box, k0, model.solver)
     if sink is not None:
         sink.clear()
-    return SimOutput(*out, state.pos, cols)
+    return SimOutput(*out, state.pos, cols, _size_table(sizes, saved, window))
+
+
+def _size_table(sizes: np.ndarray, saved: list, window: tuple[float, float]) -> pd.DataFrame:
+    """The cluster-size histogram of the saved steps inside the averaging window: one row per size
+    m that occurred, with the number of clusters of that size summed over those steps, the number
+    of steps (frames) and of spheres counted (N x frames). n_m = clusters / spheres."""
+    frames = sum(1 for row in saved if window[0] <= row[1] < window[1])
+    m = np.flatnonzero(sizes)
+    n = len(sizes) - 1
+    return pd.DataFrame({"m": m.astype(np.int64), "clusters": sizes[m].astype(np.int64),
+                         "frames": np.full(len(m), frames, np.int64), "spheres": np.full(len(m), n * frames, np.int64)})
 
 
 def _count(cnt: Counters, model: Model, wall: float, cpu: float) -> None:
@@ -340,17 +362,21 @@ def _summarise(cols, saved, cnt: Counters, s, steps: int, dt: float, box: float,
     series["step"] = series["step"].astype(np.int64)
     values = {k: cols[k] for k in ("eta", "n1", "n2", "contacts", "sticking")}
     blocks = block_statistics(strain_at, values, s.discard, s.block, steps * dt)
-    # cluster sizes exist at saved steps only: their block means come from there
-    cb = block_statistics(series["strain"].to_numpy(), {"cluster": series["cluster"].to_numpy()},
+    # cluster statistics exist at saved steps only: their block means come from there
+    cb = block_statistics(series["strain"].to_numpy(), {"cluster": series["cluster"].to_numpy(),
+                                                        "largest": series["largest"].to_numpy(),
+                                                        "spanning": series["spans"].to_numpy()},
                           s.discard, s.block, steps * dt)
-    blocks["cluster"] = cb["cluster"].to_numpy()[:len(blocks)] if len(cb) >= len(blocks) else math.nan
+    for name in ("cluster", "largest", "spanning"):
+        blocks[name] = cb[name].to_numpy()[:len(blocks)] if len(cb) >= len(blocks) else math.nan
     parts = block_statistics(strain_at, {k: cols[k] for k in spec.PART_COLUMNS}, s.discard, s.block, steps * dt)
     for name in spec.PART_COLUMNS:
         blocks[name] = parts[name].to_numpy()
     summary = {}
-    for name in ("eta", "n1", "n2", "contacts", "sticking", "cluster", *spec.PART_COLUMNS):
+    for name in ("eta", "n1", "n2", "contacts", "sticking", "cluster", "largest", "spanning", *spec.PART_COLUMNS):
         mean, err, std, _ = mean_error(blocks[name] if len(blocks) else (), skip_nan=False)
-        key = {"contacts": "contacts_mean", "sticking": "sticking_mean", "cluster": "cluster_mean"}.get(name, name)
+        key = {"contacts": "contacts_mean", "sticking": "sticking_mean", "cluster": "cluster_mean",
+               "largest": "largest_mean", "spanning": "spanning_mean"}.get(name, name)
         summary[key] = mean
         if name not in ("contacts", "sticking"):
             summary[f"{name}_err"] = err

@@ -104,15 +104,19 @@ def _tables():
     import pyarrow as pa
     series = pa.schema([("step", pa.int64()), ("strain", pa.float64()), ("eta", pa.float64()),
                         ("n1", pa.float64()), ("n2", pa.float64()), ("contacts", pa.int64()),
-                        ("min_gap", pa.float64()), ("cluster", pa.float64())])
+                        ("min_gap", pa.float64()), ("cluster", pa.float64()), ("largest", pa.float64()),
+                        ("spans", pa.float64())])
     blocks = pa.schema([("block", pa.int64()), ("strain_start", pa.float64()), ("strain_end", pa.float64()),
                         ("eta", pa.float64()), ("n1", pa.float64()), ("n2", pa.float64()),
                         ("contacts", pa.float64()), ("sticking", pa.float64()), ("cluster", pa.float64()),
+                        ("largest", pa.float64()), ("spanning", pa.float64()),
                         *((name, pa.float64()) for name in PART_COLUMNS)])
-    return {"series": series, "blocks": blocks}
+    sizes = pa.schema([("m", pa.int64()), ("clusters", pa.int64()), ("frames", pa.int64()), ("spheres", pa.int64())])
+    return {"series": series, "blocks": blocks, "cluster_sizes": sizes}
 
 
-#: The extra tables of a run: its time series (every ``save_every`` steps) and block means.
+#: The extra tables of a run: its time series (every ``save_every`` steps), block means and the
+#: cluster-size histogram of the saved steps inside the averaging window (docs/sd.md §5).
 TABLES = _tables()
 
 #: Above this area fraction rolling spheres (nu = inf) jam: the paper could not run there (it

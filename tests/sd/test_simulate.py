@@ -200,7 +200,8 @@ def test_bad_input_names_the_parameter(kw, name):
 def test_summary_has_the_documented_keys():
     s = _short().summary
     for k in ("eta", "eta_err", "eta_std", "n1", "n1_err", "n2", "n2_err", "steps", "wall_s", "cpu_s",
-              "contacts_mean", "min_gap", "overlap_corrections", "cluster_mean", "nblocks", "max_overlap_depth"):
+              "contacts_mean", "min_gap", "overlap_corrections", "cluster_mean", "nblocks", "max_overlap_depth",
+              "sticking_mean", "largest_mean", "largest_err", "spanning_mean", "spanning_err"):
         assert k in s and isinstance(s[k], (int, float)) and not (isinstance(s[k], float) and math.isnan(s[k]))
     assert s["steps"] == 30 and s["nblocks"] == 3
     # the stepping's CPU time: positive, and no more than its wall time allows on this machine
@@ -231,6 +232,7 @@ def test_checkpoint_resume_is_bit_identical(tmp_path):
         for col in ("eta", "n1", "n2", "contacts", "min_gap"):
             assert np.array_equal(out.steps[col], ref.steps[col])
         assert out.series.equals(ref.series) and out.blocks.equals(ref.blocks)
+        assert out.cluster_sizes.equals(ref.cluster_sizes) and out.cluster_sizes["frames"].iloc[0] > 0
         assert np.array_equal(out.final, ref.final)
         # the clocks carry on across the resume: the resumed run counts the time before the kill
         assert out.summary["cpu_s"] > cpu_before > 0.0 and out.summary["wall_s"] > wall_before > 0.0

@@ -55,7 +55,10 @@ def assert_intact(root: Path) -> None:
         assert _records(store.read_runs(kind)) == want, kind
     for key, want in expected["tables"].items():
         kind, table = key.split("/")
-        assert _records(store.read_table(kind, table)) == want, key
+        got = _records(store.read_table(kind, table))
+        assert len(got) == len(want) and [{k: g[k] for k in w} for g, w in zip(got, want)] == want, key
+        # columns the kind declared after the fixture was written read as null for its runs
+        assert all(g[k] is None for g, w in zip(got, want) for k in set(g) - set(w)), key
     # the new files hold the old files' values, column by column (prov.store_schema: still 1)
     for entry in (V1 / "store" / "runs").glob("*/*"):
         kind, (rid, status) = entry.parent.name, entry.name.split(".")
