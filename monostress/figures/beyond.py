@@ -42,13 +42,16 @@ Figures (each ``<stem>.png``, ``.pdf`` and ``.csv`` plus the tables named):
   like the other quantities; a second route, ``sticking_fraction_frames``, counts the contacts
   marked sticking in a run's GSD trajectory frames inside the averaging window, when it has one
   (said in ``dense_notes.csv``). Table ``dense_fits.csv``.
-- ``cluster_distribution``: per c, from the frames of the runs' trajectories inside the
-  averaging window (after ``discard``, whole blocks only): n_m, the number of clusters of m
-  spheres per sphere pooled over frames and runs (:func:`monostress.sd.clusters.size_distribution`:
-  sum_m m n_m = 1, <m> = 1 / sum_m n_m = N / N_c, the paper's eq. 3.3), log-log; <m>(c) from the
-  stored series (the blocks' ``cluster``, every run) and from the frames; the largest cluster's
-  fraction and the spanning probability (the fraction of frames with a cluster that wraps the
-  cell, :func:`monostress.sd.clusters.spanning`), each a pooled block mean ± sem. Marked:
+- ``cluster_distribution``: per c, over the saved steps (frames) inside the averaging window
+  (after ``discard``, whole blocks only): n_m, the number of clusters of m spheres per sphere
+  pooled over frames and runs (sum_m m n_m = 1, <m> = 1 / sum_m n_m = N / N_c, the paper's eq.
+  3.3), log-log; <m>(c) from the blocks' ``cluster`` (every run) and as N / N_c of the pooled
+  histogram; the largest cluster's fraction and the spanning probability (the fraction of frames
+  with a cluster that wraps the cell, :func:`monostress.sd.clusters.spanning`), each a pooled
+  block mean ± sem. A run contributes what it stored (block columns ``largest``, ``spanning``,
+  table ``cluster_sizes``: docs/sd.md section 5) or, if it stored none (runs made before), what
+  its GSD trajectory frames give (:func:`monostress.sd.clusters.frame_statistics`); the
+  winding directions (``spans_b1``, ``spans_b2``) come from trajectories only. Marked:
   Bouillot et al. (1982)'s <m> = 2.0 at c = 0.4 and their very large cluster (most of 1000
   spheres) at c >= 0.65, both as quoted in the paper's section 3.2. Table
   ``cluster_distribution_nm.csv``.
@@ -520,7 +523,8 @@ def make_dense(store, out_dir, *, where=(), sweep=None, model_version=None) -> l
 
 CL_POINT_COLUMNS = ["c", "zeta", "nu", "n", "variant", "mean_size", "mean_size_sem", "mean_size_frames",
                     "largest_fraction", "largest_fraction_sem", "spanning_probability", "spanning_probability_sem",
-                    "spans_b1_probability", "spans_b2_probability", "frames", "runs_with_trajectory", "runs",
+                    "spans_b1_probability", "spans_b2_probability", "frames", "source", "runs_stored",
+                    "runs_with_trajectory", "runs",
                     "seed_list", "strain", "model_version", "run_ids"]
 NM_COLUMNS = ["c", "zeta", "nu", "n", "variant", "m", "n_m", "clusters", "frames", "spheres"]
 FRAME_VALUES = ("largest_fraction", "spans", "spans_b1", "spans_b2")
@@ -541,36 +545,73 @@ def run_cluster_frames(store: RunStore, run: pd.Series):
     return blocks, [s["labels"] for s in stats]
 
 
+def _stored_sizes(store: RunStore, runs: pd.DataFrame) -> pd.DataFrame:
+    """The runs' cluster_sizes tables (empty with its columns if no run has one)."""
+    cols = ["prov.run_id", "m", "clusters", "frames", "spheres"]
+    try:
+        t = store.read_table(KIND, "cluster_sizes", runs["prov.run_id"])
+    except InputError:
+        return pd.DataFrame(columns=cols)
+    return t[cols] if len(t) else pd.DataFrame(columns=cols)
+
+
 def cluster_data(store: RunStore, runs: pd.DataFrame, pool: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Points and n_m rows. Each run's values come from what it stored (blocks ``largest``,
+    ``spanning``; table ``cluster_sizes``) if it has them, else from its trajectory frames;
+    ``source`` says which, per point (``stored``, ``trajectory``, ``mixed`` or empty)."""
     from ..sd.clusters import size_distribution
 
     per_run = {r["prov.run_id"]: run_cluster_frames(store, r) for _, r in runs.iterrows()}
+    hist = _stored_sizes(store, runs)
+    stored_ids = set(hist["prov.run_id"])
+    blk = store.read_table(KIND, "blocks", sorted(stored_ids)) if stored_ids else pd.DataFrame()
+    pool = pool.set_index(["quantity", "c", "zeta", "nu", "n", "variant"]).sort_index()
     rows, nm_rows = [], []
     keys = ["c", "zeta", "nu", "n", "variant"]
-    for _, p in pool[pool["quantity"] == "cluster"].iterrows():
+    for idx, p in pool.loc["cluster"].iterrows():
+        point = dict(zip(keys, idx))
         ids = str(p["run_ids"]).split(";")
-        got = [per_run[i] for i in ids if per_run.get(i) is not None]
-        row = {k: p[k] for k in keys}
-        row.update(mean_size=p["value"], mean_size_sem=p["sem"], runs=int(p["runs"]), runs_with_trajectory=len(got),
-                   seed_list=p["seed_list"], strain=p["strain"], model_version=p["model_version"],
-                   run_ids=p["run_ids"])
-        labels = [lab for _, labs in got for lab in labs]
-        row["frames"] = len(labels)
-        blocks = pd.concat([b for b, _ in got], ignore_index=True) if got else pd.DataFrame(columns=FRAME_VALUES)
-        for col, name in (("largest_fraction", "largest_fraction"), ("spans", "spanning_probability")):
-            m = mean_error(blocks[col] if len(blocks) else ())
+        row = {**point, "mean_size": p["value"], "mean_size_sem": p["sem"], "runs": int(p["runs"]),
+               "seed_list": p["seed_list"], "strain": p["strain"], "model_version": p["model_version"],
+               "run_ids": p["run_ids"]}
+        traj = [per_run[i] for i in ids if i not in stored_ids and per_run.get(i) is not None]
+        row["runs_stored"] = sum(i in stored_ids for i in ids)
+        row["runs_with_trajectory"] = sum(per_run.get(i) is not None for i in ids)
+        row["source"] = ("mixed" if row["runs_stored"] and traj else "stored" if row["runs_stored"]
+                         else "trajectory" if traj else "")
+        # largest cluster and spanning: the stored block means, else the frames' (never both for one run)
+        tblocks = pd.concat([b for b, _ in traj], ignore_index=True) if traj else pd.DataFrame(columns=FRAME_VALUES)
+        for q, col, name in (("largest", "largest_fraction", "largest_fraction"),
+                             ("spanning", "spans", "spanning_probability")):
+            vals = list(blk.loc[blk["prov.run_id"].isin(ids), q]) if row["runs_stored"] else []
+            vals += list(tblocks[col]) if len(tblocks) else []
+            m = mean_error(vals)
             row[name], row[f"{name}_sem"] = m.mean, m.sem
-        for col in ("spans_b1", "spans_b2"):
-            row[f"{col}_probability"] = mean_error(blocks[col] if len(blocks) else ()).mean
+        for col in ("spans_b1", "spans_b2"):      # only trajectories know the directions
+            tb = [b for b, _ in (per_run[i] for i in ids if per_run.get(i) is not None)]
+            row[f"{col}_probability"] = mean_error(pd.concat(tb)[col] if tb else ()).mean
+        # n_m: the stored histograms plus the trajectory frames' counts
+        counts: dict[int, int] = {}
+        frames = spheres = 0
+        h = hist[hist["prov.run_id"].isin(ids)]
+        for rid, g in h.groupby("prov.run_id"):
+            for mi, ci in zip(g["m"], g["clusters"]):
+                counts[int(mi)] = counts.get(int(mi), 0) + int(ci)
+            frames += int(g["frames"].iloc[0])
+            spheres += int(g["spheres"].iloc[0])
+        labels = [lab for _, labs in traj for lab in labs]
         if labels:
-            m, nm, counts = size_distribution(labels)
-            row["mean_size_frames"] = 1.0 / nm.sum()
-            for mi, ni, ci in zip(m, nm, counts):
-                if ci:
-                    nm_rows.append({**{k: p[k] for k in keys}, "m": int(mi), "n_m": float(ni), "clusters": int(ci),
-                                    "frames": len(labels), "spheres": int(sum(len(x) for x in labels))})
-        else:
-            row["mean_size_frames"] = math.nan
+            m, _, cnt = size_distribution(labels)
+            for mi, ci in zip(m, cnt):
+                counts[int(mi)] = counts.get(int(mi), 0) + int(ci)
+            frames += len(labels)
+            spheres += int(sum(len(x) for x in labels))
+        row["frames"] = frames
+        row["mean_size_frames"] = spheres / sum(counts.values()) if counts else math.nan
+        for mi in sorted(counts):
+            if counts[mi]:
+                nm_rows.append({**point, "m": mi, "n_m": counts[mi] / spheres, "clusters": counts[mi],
+                                "frames": frames, "spheres": spheres})
         rows.append(row)
     points = pd.DataFrame(rows, columns=CL_POINT_COLUMNS).sort_values(["zeta", "nu", "n", "variant", "c"])
     return points.reset_index(drop=True), pd.DataFrame(nm_rows, columns=NM_COLUMNS)
@@ -590,7 +631,7 @@ def draw_clusters(points: pd.DataFrame, nm: pd.DataFrame):
         lab = rf"$c={k[0]:g}$" + ("" if len(series) == 1 else ", " + _series_label(*k[1:]))
         ax_nm.loglog(g["m"], g["n_m"], "o-", color=colours[k[0]], markersize=3.5, linewidth=0.9, label=lab)
     if not len(nm):
-        ax_nm.text(0.5, 0.5, "no trajectories in the selection", transform=ax_nm.transAxes, ha="center",
+        ax_nm.text(0.5, 0.5, "no cluster sizes in the selection", transform=ax_nm.transAxes, ha="center",
                    va="center", color="0.4")
     ax_nm.set_xlabel("cluster size $m$")
     ax_nm.set_ylabel(r"$n_m$ (clusters of size $m$ per sphere)")
@@ -604,7 +645,8 @@ def draw_clusters(points: pd.DataFrame, nm: pd.DataFrame):
         ax_m.errorbar(g["c"], g["mean_size"], yerr=np.nan_to_num(g["mean_size_sem"].to_numpy(float)), fmt="o-",
                       capsize=2.5, markersize=5, linewidth=0.9, label=lab + " (stored series)")
         if np.isfinite(g["mean_size_frames"].to_numpy(float)).any():
-            ax_m.plot(g["c"], g["mean_size_frames"], "x", color="0.3", label="trajectory frames" if i == 0 else None)
+            ax_m.plot(g["c"], g["mean_size_frames"], "x", color="0.3",
+                      label=r"$N/N_c$ of the pooled size histogram" if i == 0 else None)
         ax_big.errorbar(g["c"], g["largest_fraction"], yerr=np.nan_to_num(g["largest_fraction_sem"].to_numpy(float)),
                         fmt="o-", capsize=2.5, markersize=5, linewidth=0.9, label=lab)
         ax_span.errorbar(g["c"], g["spanning_probability"],
@@ -640,14 +682,18 @@ def make_cluster_distribution(store, out_dir, *, where=(), sweep=None, model_ver
         raise InputError(f"no selected sd runs ({HINTS['cluster-distribution']})")
     paths = write_outputs(draw_clusters(points, nm), points, out_dir, "cluster_distribution")
     paths.append(_write_table(nm, out_dir, "cluster_distribution_nm.csv"))
-    without = int((points["runs_with_trajectory"] < points["runs"]).sum())
+    without = int(((points["runs_stored"] + points["runs_with_trajectory"]) == 0).sum())
     notes = {"n_m": "clusters of size m per sphere: total count over the window's frames / total spheres; "
                     "sum m n_m = 1, <m> = 1/sum n_m (eq. 3.3)",
+             "source": "per run, what it stored (blocks largest and spanning: the saved steps; table "
+                       "cluster_sizes) if it has it, else its trajectory frames; source = stored, trajectory or "
+                       "mixed per point",
              "window": "frames with discard <= strain < the end of the last whole block",
              "spanning": "a cluster wraps when a cycle of joined pairs has a nonzero lattice displacement "
                          "(monostress.sd.clusters); spanning_probability = block mean of the frames' indicator",
-             "trajectories": f"{without} of {len(points)} points have runs without a trajectory (their n_m, "
-                             f"largest cluster and spanning come from the other runs or are empty)"}
+             "spans_b1, spans_b2": "the winding directions: from trajectory frames only",
+             "empty": f"{without} of {len(points)} points have neither stored cluster statistics nor a "
+                      f"trajectory (their n_m, largest cluster and spanning are empty)"}
     paths.append(_write_table(_notes(notes), out_dir, "cluster_distribution_notes.csv"))
     return paths
 

@@ -20,7 +20,8 @@ from monostress.study import analysis as an
 E = 1e-4          # half spread of the block means around the exact value: sem = E sqrt(4/3) / 2
 
 
-def write_run(store, *, c, n, nu=0.0, zeta=1e-3, seed=1, strain=8.0, settings=None, blocks=None, results=None):
+def write_run(store, *, c, n, nu=0.0, zeta=1e-3, seed=1, strain=8.0, settings=None, blocks=None, results=None,
+              tables=None):
     params = {"c": c, "zeta": zeta, "nu": nu, "n": n, "strain": strain, "seed": seed}
     full = {**an._sd_defaults(), "discard": 0.0, "block": strain / 4.0, **(settings or {})}
     spec = RunSpec.make("sd", "sd-1", params, full)
@@ -33,7 +34,7 @@ def write_run(store, *, c, n, nu=0.0, zeta=1e-3, seed=1, strain=8.0, settings=No
            **(results or {})}
     store.write_run(RunRecord("sd", spec.run_id, "ok", spec.params, spec.settings, res,
                               {"model_version": "sd-1", "timestamp_utc": datetime.now(UTC)},
-                              tables={"series": series, "blocks": b}))
+                              tables={"series": series, "blocks": b, **(tables or {})}))
     return spec.run_id
 
 
@@ -191,6 +192,30 @@ def test_cluster_distribution_counts_n_m_spanning_and_the_largest_cluster_by_han
     assert p["frames"] == 2 and p["runs_with_trajectory"] == 1
     for name in ("cluster_distribution.png", "cluster_distribution.pdf", "cluster_distribution_notes.csv"):
         assert (tmp_path / name).stat().st_size > 0
+
+
+def test_stored_cluster_statistics_join_the_trajectory_frames(cluster_store, tmp_path):
+    """A second run at the same point stores its statistics (no trajectory): the point pools its
+    blocks with the first run's frames and adds its histogram to theirs."""
+    import shutil
+    root = tmp_path / "st"
+    shutil.copytree(cluster_store, root)
+    sizes = pd.DataFrame({"m": [1, 3], "clusters": [6, 6], "frames": [4, 4], "spheres": [24, 24]})
+    write_run(RunStore(root), c=0.3, n=6, strain=2.0, seed=2, settings={"discard": 0.0, "block": 1.0},
+              blocks={"eta": [2.0, 2.0], "cluster": [2.0, 2.0], "largest": [0.5, 0.5], "spanning": [1.0, 0.0]},
+              tables={"cluster_sizes": sizes})
+    out = tmp_path / "out"
+    assert invoke("figure", "cluster-distribution", "--store", root, "--out", out).exit_code == 0
+    p = pd.read_csv(out / "cluster_distribution.csv").iloc[0]
+    assert p["source"] == "mixed" and p["runs_stored"] == 1 and p["runs_with_trajectory"] == 1 and p["frames"] == 6
+    # blocks: the frames' (5/6, 2/6) and the stored (0.5, 0.5); spanning (1, 0) and (1, 0)
+    assert p["largest_fraction"] == pytest.approx((5 / 6 + 2 / 6 + 0.5 + 0.5) / 4)
+    assert p["spanning_probability"] == pytest.approx(0.5)
+    nm = pd.read_csv(out / "cluster_distribution_nm.csv")
+    # frames: sizes 1 x3, 2 x2, 5 x1 over 12 spheres; stored: 1 x6, 3 x6 over 24 spheres
+    assert list(nm["m"]) == [1, 2, 3, 5] and list(nm["clusters"]) == [9, 2, 6, 1] and set(nm["spheres"]) == {36}
+    assert (nm["m"] * nm["n_m"]).sum() == pytest.approx(1.0)
+    assert p["mean_size_frames"] == pytest.approx(36 / 18)
 
 
 def test_dense_takes_the_sticking_fraction_from_a_trajectory(cluster_store, tmp_path):
