@@ -44,7 +44,7 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import lapack, solve_triangular
+from scipy.linalg import lapack
 
 from ..errors import InputError
 from .farfield import STRESSLET_BASIS, EwaldSetup, grand_mobility
@@ -142,7 +142,9 @@ class FarField:
         m_vf, m_vs, m_es = m[:k, :k], m[:k, k:], m[k:, k:]
         ces = _Factor(m_es)
         if ces.chol:  # M_vS M_ES^-1 M_EF = W^T W with W = C^-1 M_EF, M_ES = C C^T
-            w = solve_triangular(ces.f[0], m_vs.T, lower=True, check_finite=False)
+            w, info = lapack.dtrtrs(ces.f[0], m_vs.T, lower=1)   # = solve_triangular, without its checks
+            if info:
+                raise ValueError(f"LAPACK trtrs failed (info {info})")
             z = m_vf - w.T @ w
         else:
             z = m_vf - m_vs @ ces.solve(m_vs.T)
