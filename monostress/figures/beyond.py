@@ -34,8 +34,11 @@ Figures (each ``<stem>.png``, ``.pdf`` and ``.csv`` plus the tables named):
   squares (``scipy.optimize.curve_fit``, sigma = sem, absolute_sigma=True) of
   eta = A (c_J - c)^(-beta) with c_J > max c, best of starts beta = 1, 2, 3; refused (a note in
   the table) with fewer than 4 points. Compared with the square-lattice limit pi/4 and the
-  paper's estimate c_J (1 - 12 zeta) ~ pi/4 / (1 + 12 zeta) (section 3.2: jamming when
-  c (1 + 12 zeta) = c_J), and ``delta_cj`` = c_J - c_J(smallest zeta) at the same nu, n. The time
+  paper's estimate (section 3.2, as printed: jamming when c (1 + zeta/2) = pi/4, i.e.
+  ``c_j_paper_estimate`` = pi/4 / (1 + zeta/2)), the geometric one (``c_j_geometric`` =
+  pi/4 / (1 + zeta/2)^2: discs of the contact radius a (1 + zeta/2) fill the area fraction
+  c (1 + zeta/2)^2; docs/physics.md section 11.1), and ``delta_cj`` = c_J - c_J(smallest zeta)
+  at the same nu, n. The time
   step of each point (``setting.dt``) is a CSV column. The fraction of sticking contacts
   (``sticking_fraction``): per block, the blocks' ``sticking`` over their ``contacts`` (runs
   stored before runs counted sticking contacts have no ``sticking`` column and give NaN), pooled
@@ -91,7 +94,8 @@ HINTS = {"finite-size": "run the configs/finite_size_*.toml sweeps first (script
                                  "(scripts/make_beyond_results.sh)",
          "parts": "run `monostress sweep configs/n1_origin.toml` first"}
 SQUARE_LATTICE_CJ = math.pi / 4.0      # the paper's section 3.2 (Brady & Bossis 1985)
-ROUGH_JAMMING = 12.0                   # the paper's section 3.2: jamming at c (1 + 12 zeta) = c_J
+#: Contact radius over a: spheres touch at surface gap zeta a (docs/physics.md section 11.1).
+CONTACT_RADIUS = 0.5
 CLOSE_PACKING = math.pi / (2.0 * math.sqrt(3.0))
 BOUILLOT_C, BOUILLOT_M = 0.4, 2.0      # Bouillot et al. (1982) via the paper's section 3.2
 BOUILLOT_GIANT_C = 0.65                # ... a very large cluster at c >= 0.65 (1000 spheres)
@@ -371,7 +375,7 @@ DENSE_POINT_COLUMNS = ["c", "zeta", "nu", "n", "variant", "eta", "eta_sem", "n1"
                        "blocks_short", "runs", "seed_list", "strain", "model_version", "run_ids"]
 DENSE_FIT_COLUMNS = ["zeta", "nu", "n", "variant", "c_values", "points", "A", "A_err", "c_j", "c_j_err", "beta",
                      "beta_err", "corr_cj_beta", "chi2", "dof", "chi2_dof", "c_j_minus_square_lattice",
-                     "c_j_paper_estimate", "delta_cj", "delta_cj_err", "note"]
+                     "c_j_paper_estimate", "c_j_geometric", "delta_cj", "delta_cj_err", "note"]
 
 
 def _trajectory_frames(store: RunStore, run: pd.Series):
@@ -432,7 +436,8 @@ def dense_data(pool: pd.DataFrame, sticking: dict | None = None) -> tuple[pd.Dat
         fits.append({"zeta": zeta, "nu": nu, "n": n, "variant": variant,
                      "c_values": ";".join(f"{c:g}" for c in g["c"]), **fit,
                      "c_j_minus_square_lattice": fit["c_j"] - SQUARE_LATTICE_CJ,
-                     "c_j_paper_estimate": SQUARE_LATTICE_CJ / (1.0 + ROUGH_JAMMING * zeta)})
+                     "c_j_paper_estimate": SQUARE_LATTICE_CJ / (1.0 + CONTACT_RADIUS * zeta),
+                     "c_j_geometric": SQUARE_LATTICE_CJ / (1.0 + CONTACT_RADIUS * zeta) ** 2})
     fits = pd.DataFrame(fits, columns=[c for c in DENSE_FIT_COLUMNS if c not in ("delta_cj", "delta_cj_err")])
     fits["delta_cj"] = fits["delta_cj_err"] = math.nan
     for (nu, n, variant), g in fits.groupby(["nu", "n", "variant"], sort=False):
@@ -503,7 +508,10 @@ def make_dense(store, out_dir, *, where=(), sweep=None, model_version=None) -> l
     notes = {
         "fit": f"eta = A (c_J - c)^-beta, scipy curve_fit with sigma = sem, absolute_sigma=True, c_J in "
                f"(max c, pi/(2 sqrt 3)); no fit below {MIN_DENSE_POINTS} points (the note column says so)",
-        "c_j_paper_estimate": "pi/4 / (1 + 12 zeta): the paper's section 3.2, jamming at c (1 + 12 zeta) = pi/4",
+        "c_j_paper_estimate": "pi/4 / (1 + zeta/2): the paper's section 3.2 as printed, jamming at c (1 + zeta/2) = "
+                              "pi/4 (the extracted text's '12' is 1/2)",
+        "c_j_geometric": "pi/4 / (1 + zeta/2)^2: discs of the contact radius a (1 + zeta/2) at the square-grid "
+                         "limit; twice the paper's shift (docs/physics.md section 11.1)",
         "contacts": "the stored contacts (blocks, result.contacts_mean) count force-carrying contacts M, i.e. "
                     "pairs; contacts_per_sphere = M/N, coordination = 2M/N (plotted)",
         "split steps": "result.substeps / result.steps per run (extra half steps per step), mean and std over the "

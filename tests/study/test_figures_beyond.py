@@ -134,7 +134,8 @@ def test_dense_fits_the_power_law_and_says_why_not_with_three_points(dense_store
     f = fits.loc[0.0]
     assert f["c_j"] == pytest.approx(0.78, abs=1e-5) and f["beta"] == pytest.approx(1.5, abs=1e-4)
     assert f["c_j_minus_square_lattice"] == pytest.approx(0.78 - math.pi / 4, abs=1e-5)
-    assert f["c_j_paper_estimate"] == pytest.approx(math.pi / 4 / 1.012, rel=1e-12)
+    assert f["c_j_paper_estimate"] == pytest.approx(math.pi / 4 / 1.0005, rel=1e-12)
+    assert f["c_j_geometric"] == pytest.approx(math.pi / 4 / 1.0005 ** 2, rel=1e-12)
     assert math.isnan(fits.loc[10.0, "c_j"]) and "no fit" in fits.loc[10.0, "note"]
     pts = pd.read_csv(tmp_path / "dense.csv")
     p = pts[(pts["nu"] == 0.0) & (pts["c"] == 0.7)].iloc[0]
