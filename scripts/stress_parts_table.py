@@ -3,6 +3,9 @@ run: eta and N1 with their block errors and their hydrodynamic, contact-stressle
 parts, the mean number of force-carrying contacts and the stepping CPU time.
 
     python scripts/stress_parts_table.py results/beyond/store --csv results/beyond/n1_origin.csv
+    python scripts/stress_parts_table.py results/beyond/store --where n=25 --where c=0.6
+
+``--where`` selects runs as ``monostress db --where`` does (NAME=VALUE, !=, <, <=, >, >=).
 """
 
 from __future__ import annotations
@@ -11,16 +14,19 @@ import argparse
 import sys
 
 from monostress.study import RunStore
+from monostress.study.query import apply_where
 
-KEYS = ["param.c", "param.nu", "param.n", "param.zeta", "param.seed", "setting.contact", "setting.dt"]
+KEYS = ["param.c", "param.nu", "param.n", "param.zeta", "param.seed", "setting.contact", "setting.dt",
+        "setting.lub_cutoff"]
 PARTS = ("", "_err", "_hydro", "_contact_hydro", "_contact_force")
 EXTRA = ["result.contacts_mean", "result.cpu_s", "result.substeps", "result.blocks_short", "prov.run_id"]
 
 
-def table(store):
+def table(store, where=()):
     runs = RunStore(store).read_runs("sd", status="ok")
+    runs = apply_where(runs, where) if where else runs
     cols = KEYS + [f"result.{q}{p}" for q in ("eta", "n1", "n2") for p in PARTS] + EXTRA
-    out = runs[[c for c in cols if c in runs.columns]].sort_values(KEYS[:6]).reset_index(drop=True)
+    out = runs[[c for c in cols if c in runs.columns]].sort_values(KEYS).reset_index(drop=True)
     out.columns = [c.split(".", 1)[1] for c in out.columns]
     return out
 
@@ -29,8 +35,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("store")
     ap.add_argument("--csv", help="also write the table here")
+    ap.add_argument("--where", action="append", default=[], help="NAME=VALUE filter (repeatable)")
     args = ap.parse_args(argv)
-    t = table(args.store)
+    t = table(args.store, args.where)
     print(t.drop(columns=["run_id"]).to_string(index=False, float_format=lambda x: f"{x:.4g}"))
     if args.csv:
         t.to_csv(args.csv, index=False, float_format="%.10g")
