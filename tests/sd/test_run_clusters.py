@@ -3,7 +3,6 @@ spanning indicator at each saved step, their block means, and the cluster-size h
 averaging window, each against a recount from the run's trajectory frames at the same steps
 with monostress.sd.clusters (the same configurations, counted a second way)."""
 
-import numpy as np
 import pytest
 
 from monostress.runcontext import RunContext

@@ -9,7 +9,7 @@ import pytest
 
 from monostress.runcontext import RunContext
 from monostress.sd import simulate as sim
-from monostress.sd.contact import ContactSolution, Contacts
+from monostress.sd.contact import Contacts, ContactSolution
 
 
 def _solution(lam, t):
