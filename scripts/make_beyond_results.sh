@@ -34,8 +34,8 @@ status=0
 
 # --- the runs: config, then trajectory_every in steps (0: none) -----------------------------
 SWEEPS="n1_origin:0 contact_check:0 n1_knobs:0 finite_size_small:0 finite_size_400:0 finite_size_1600_a:0
-finite_size_1600_b:0 dense_z1e-3_nu0:0 dense_z1e-3_nu0.5:0 dense_z1e-3_nu10:0 dense_z1e-2_nu0:0
-dense_z1e-2_nu0.5:0 dense_z1e-2_nu10:0 clusters_1024:12 clusters_1024_dense:25"
+finite_size_1600_b:0 clusters_1024:12 clusters_1024_dense:25"
+for z in 1e-3 1e-2; do for nu in 0 0.5 10; do for s in 1 2; do SWEEPS="$SWEEPS dense_z${z}_nu${nu}_s$s:0"; done; done; done
 
 if [ "$FIGURES_ONLY" = 0 ]; then
     "$MS" sweep configs/tradeoff_dense.toml --store results/tradeoff_dense -j "$JOBS" \
@@ -44,7 +44,7 @@ if [ "$FIGURES_ONLY" = 0 ]; then
         cfg=${item%%:*}; every=${item##*:}
         start=$(date +%s)
         echo "== sweep configs/$cfg.toml (trajectory_every=$every) ==" >&2
-        "$MS" sweep "configs/$cfg.toml" --store "$STORE" -j "$JOBS" --trajectory-every "$every" \
+        "$MS" sweep "configs/$cfg.toml" --store "$STORE" -j "$JOBS" --trajectory-every "$every" --checkpoint-every 2 \
             || { echo "sweep $cfg: exit $?" >&2; status=1; }
         echo "   $cfg: $(( $(date +%s) - start )) s" >&2
     done

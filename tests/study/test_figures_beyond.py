@@ -258,8 +258,8 @@ def test_no_runs_is_one_line_and_exit_2(tmp_path):
 # The configs of the study load, with the grids their comments describe
 
 CONFIGS = {"finite_size_small": 32, "finite_size_400": 8, "finite_size_1600_a": 2, "finite_size_1600_b": 2,
-           "dense": 60, "clusters_1024": 4, "clusters_1024_dense": 3,
-           **{f"dense_z{z}_nu{nu}": 10 for z in ("1e-3", "1e-2") for nu in ("0", "0.5", "10")}}
+           "dense": 60, "clusters_1024": 4, "clusters_1024_dense": 3, "tradeoff_dense": 72, "n1_knobs": 12,
+           **{f"dense_z{z}_nu{nu}_s{s}": 5 for z in ("1e-3", "1e-2") for nu in ("0", "0.5", "10") for s in (1, 2)}}
 
 
 def test_the_beyond_configs_load_with_their_grid_sizes_and_the_dense_pieces_are_the_dense_grid():
@@ -274,6 +274,7 @@ def test_the_beyond_configs_load_with_their_grid_sizes_and_the_dense_pieces_are_
         assert len(runs) == size, name
         ids[name] = {r.run_id for r in runs}
         assert {r.params["n"] for r in runs} <= {25, 100, 400, 1024, 1600}
-    pieces = set().union(*(v for k, v in ids.items() if k.startswith("dense_z")))
-    assert pieces == ids["dense"]
+    pieces = [v for k, v in ids.items() if k.startswith("dense_z")]
+    assert set().union(*pieces) == ids["dense"] and sum(map(len, pieces)) == len(ids["dense"])
+    assert {r.settings["contact"] for r in expand(load_config(root / "dense.toml"))} == {"lagged"}
     assert {r.params["c"] for r in expand(load_config(root / "dense.toml"))} == {0.6, 0.65, 0.7, 0.72, 0.74}
