@@ -141,6 +141,8 @@ def test_rolling_above_the_jamming_fraction_warns_and_pi_over_4_is_refused():
     assert [k for k, _ in _advise(0.5, math.inf)] == ["nu"]
     assert _advise(0.4, math.inf) == [] and _advise(0.6, 10.0) == []
     assert [k for k, _ in _advise(0.65, 0.0)] == ["c"]
+    assert [k for k, _ in _advise(0.7, 0.5)] == ["contact", "c"] and [k for k, _ in _advise(0.7, 0.0)] == ["c"]
+    assert [k for k, _ in _advise(0.74, 10.0, contact="lagged")] == ["c"]
     # a large time step with friction in a dense cell: biased unless contacts are lagged (docs/tradeoffs.md 6)
     assert [k for k, _ in _advise(0.6, 10.0, 0.04)] == ["dt"]
     assert [k for k, _ in _advise(0.5, 10.0, 0.02, "exact")] == ["dt"]

@@ -129,6 +129,9 @@ PAPER_C_MAX = 0.6
 #: bias: docs/tradeoffs.md section 6).
 DENSE_FRICTION_C = 0.5
 DENSE_FRICTION_DT = 0.01
+#: At and above this area fraction, with friction, exact contacts at dt = 0.01 overlapped beyond
+#: repair in every test run where lagged ones still ran (docs/tradeoffs.md section 7).
+EXACT_FRICTION_FAILS_C = 0.7
 #: The random start places the spheres on a square lattice first (cell.random_configuration),
 #: with surface gaps of at least max(START_GAP, 2 zeta).
 START_GAP = 0.05
@@ -233,6 +236,11 @@ def advise(params: Mapping[str, Any], settings: Mapping[str, Any]) -> list[tuple
                            f"contact = {contact!r}: speculative contacts stick before they touch, which biases "
                            f"eta high (docs/tradeoffs.md section 6); use dt <= {DENSE_FRICTION_DT:g} or "
                            f"contact = 'lagged' (the fast preset)")))
+    if contact == "exact" and nu > 0.0 and c >= EXACT_FRICTION_FAILS_C:
+        out.append(("contact", (f"contact = 'exact' with friction (nu = {nu:g}) at c = {c:g} >= "
+                                f"{EXACT_FRICTION_FAILS_C:g}: such runs overlapped beyond repair in every test "
+                                f"(docs/tradeoffs.md section 7); contact = 'lagged' runs there and agrees with "
+                                f"'exact' where both run")))
     if math.isinf(nu) and c > ROLLING_JAM_C:
         out.append(("nu", (f"nu = inf at c = {c:g} > {ROLLING_JAM_C:g}: rolling spheres jam there (the paper "
                            f"could not simulate it and used nu = 10 above c = 0.4); expect step halvings, "
