@@ -55,6 +55,12 @@ class DiskCache:
             return False
 
 
+def default_cache_key() -> str:
+    """What :func:`default_cache` depends on (``$MONOSTRESS_CACHE_DIR``, empty if unset), cheap to
+    ask: callers that memoise on the default cache key on it instead of building the path."""
+    return os.environ.get(CACHE_ENV, "")
+
+
 def default_cache() -> DiskCache:
     """The cache at ``$MONOSTRESS_CACHE_DIR``, else ``~/.cache/monostress``."""
     return DiskCache(Path(os.environ.get(CACHE_ENV) or Path.home() / ".cache" / "monostress"))

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 from importlib import resources
@@ -26,7 +25,7 @@ from importlib import resources
 import numba
 import numpy as np
 
-from ..cache import CACHE_ENV, DiskCache, default_cache
+from ..cache import DiskCache, default_cache, default_cache_key
 from .functions import ALL_OUTPUTS, evaluate, far_series
 from .series import DATA_FILE
 
@@ -115,12 +114,12 @@ def get_table(spec: TableSpec = TableSpec(), cache: DiskCache | None = None) -> 
     """The table for ``spec``: from memory, else from ``cache`` (default: :func:`default_cache`),
     else built (and saved there)."""
     if cache is None:   # the default cache, looked up once per location (a run asks every evaluation)
-        return _default_table(spec, os.environ.get(CACHE_ENV))
+        return _default_table(spec, default_cache_key())
     return _get_table(spec, cache)
 
 
 @lru_cache(maxsize=8)
-def _default_table(spec: TableSpec, _location: str | None) -> HydroTable:
+def _default_table(spec: TableSpec, _location: str) -> HydroTable:
     return _get_table(spec, default_cache())
 
 
