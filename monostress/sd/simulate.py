@@ -173,12 +173,11 @@ class SimOutput:
     blocks: pd.DataFrame
     final: np.ndarray = field(repr=False, default=None)
     steps: dict = field(repr=False, default=None)
+    cluster_sizes: pd.DataFrame = field(repr=False, default=None)
 
     @property
     def results(self) -> dict:
         return self.summary
-
-    cluster_sizes: pd.DataFrame = field(repr=False, default=None)
 
     @property
     def tables(self) -> dict:
@@ -309,6 +308,9 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, ctx: Ru
         cnt.contact_nonconverged += ev.sweeps < 0
         if k % s.save_every == 0:
             tilt = reset_strain(state.gamma)
+            # cell.mean_cluster_size (nearest images) stays beside clusters.frame_statistics (every
+            # image): they differ only in cells smaller than 2 (2 + gap) / (1 - |tilt|), and the
+            # stored "cluster" of those runs must not change
             cl = frame_statistics(state.pos, box, tilt)
             saved.append((k, state.time, ev.eta, ev.n1, ev.n2, ev.contacts, ev.min_gap,
                           mean_cluster_size(state.pos, box, tilt), cl["largest_fraction"], cl["spans"]))
