@@ -595,9 +595,9 @@ def cluster_data(store: RunStore, runs: pd.DataFrame, pool: pd.DataFrame) -> tup
             vals += list(tblocks[col]) if len(tblocks) else []
             m = mean_error(vals)
             row[name], row[f"{name}_sem"] = m.mean, m.sem
+        every_traj = [per_run[i][0] for i in ids if per_run.get(i) is not None]
         for col in ("spans_b1", "spans_b2"):      # only trajectories know the directions
-            tb = [b for b, _ in (per_run[i] for i in ids if per_run.get(i) is not None)]
-            row[f"{col}_probability"] = mean_error(pd.concat(tb)[col] if tb else ()).mean
+            row[f"{col}_probability"] = mean_error(pd.concat(every_traj)[col] if every_traj else ()).mean
         # n_m: the stored histograms plus the trajectory frames' counts
         counts: dict[int, int] = {}
         frames = spheres = 0
