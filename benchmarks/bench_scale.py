@@ -5,6 +5,8 @@ section 6; issue "Stokesian Dynamics at scale").
     python benchmarks/bench_scale.py --c 0.6 --nu 10                  # the dense, frictional case
     python benchmarks/bench_scale.py --far-field none --paths iterative --sizes 1024,4096
     python benchmarks/bench_scale.py --equality                       # dense vs iterative runs, N = 25
+    python benchmarks/bench_scale.py --c 0.7 --nu 10 --sizes 400 --paths iterative --solver-tol 1e-5 \
+        --set contact=lagged --set ewald_tol=1e-4 --set far_field_every=1  # the dense regime's settings
 
 One core (thread variables set to 1 before numpy is imported, BLAS capped by threadpoolctl).
 Every (path, N) runs in its own process, so that its peak RSS is its own. A case is
@@ -43,7 +45,18 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_sparse import GAMMA, ZETA, configuration  # noqa: E402
 
 
-def one(path: str, n: int, c: float, nu: float, steps: int, fidelity: str, far_field: str, solver_tol: float):
+def _value(text: str):
+    """A ``--set`` value: int, float or string."""
+    for cast in (int, float):
+        try:
+            return cast(text)
+        except ValueError:
+            pass
+    return text
+
+
+def one(path: str, n: int, c: float, nu: float, steps: int, fidelity: str, far_field: str, solver_tol: float,
+        overrides: dict | None = None):
     from monostress import fidelity as fid
     from monostress.sd import simulate as sim
     from monostress.sd import spec
@@ -52,6 +65,7 @@ def one(path: str, n: int, c: float, nu: float, steps: int, fidelity: str, far_f
     settings = {**chosen, "solver": path, "far_field": far_field, "discard": 0.0}
     if path == "iterative" and far_field == "ewald":
         settings["solver_tol"] = solver_tol
+    settings.update(overrides or {})
     if far_field == "none":
         settings.pop("ewald_tol", None)
         settings.pop("far_field_every", None)
@@ -95,18 +109,22 @@ def main() -> int:
                     help="largest N of the dense path (memory: 4 (6N)^2 doubles)")
     ap.add_argument("--equality", action="store_true")
     ap.add_argument("--strain", type=float, default=2.0)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override one SD setting of the preset (repeatable), e.g. --set contact=lagged")
     ap.add_argument("--one", help=argparse.SUPPRESS)
     a = ap.parse_args()
+    overrides = {k: _value(v) for k, v in (item.split("=", 1) for item in a.set)}
     if a.one:
         path, n = a.one.split(":")
-        print(json.dumps(one(path, int(n), a.c, a.nu, a.steps, a.fidelity, a.far_field, a.solver_tol)))
+        print(json.dumps(one(path, int(n), a.c, a.nu, a.steps, a.fidelity, a.far_field, a.solver_tol, overrides)))
         return 0
     if a.equality:
         equality(a.strain)
         return 0
     load = os.getloadavg()[0]
     print(f"c = {a.c:g}, nu = {a.nu:g}, zeta = {ZETA:g}, fidelity {a.fidelity}, far_field {a.far_field}, "
-          f"solver_tol {a.solver_tol:g}, {a.steps} steps from strain {GAMMA:g}; load average {load:.2f}")
+          f"solver_tol {a.solver_tol:g}, {a.steps} steps from strain {GAMMA:g}; load average {load:.2f}"
+          + (f"; settings {overrides}" if overrides else ""))
     print(f"{'N':>5} {'path':>9} {'ms/step':>10} {'iters':>11} {'contacts':>8} {'peak RSS':>9}")
     rows = []
     for n in map(int, a.sizes.split(",")):
@@ -115,7 +133,7 @@ def main() -> int:
                 continue
             cmd = [sys.executable, __file__, "--one", f"{path}:{n}", "--c", str(a.c), "--nu", str(a.nu),
                    "--steps", str(a.steps), "--fidelity", a.fidelity, "--far-field", a.far_field,
-                   "--solver-tol", str(a.solver_tol)]
+                   "--solver-tol", str(a.solver_tol), *(f"--set={item}" for item in a.set)]
             p = subprocess.run(cmd, capture_output=True, text=True)
             if p.returncode != 0:
                 print(f"{n:>5} {path:>9}  failed: {p.stderr.strip().splitlines()[-1:]}")
