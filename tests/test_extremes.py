@@ -173,3 +173,19 @@ def test_thousand_strain_run_is_stationary_and_bounded():
         se = math.hypot(first.std(ddof=1) / math.sqrt(len(first)), second.std(ddof=1) / math.sqrt(len(second)))
         assert abs(first.mean() - second.mean()) < 4 * se, (q, first.mean(), second.mean(), se)
     assert s["nblocks"] == 20
+
+
+def test_a_solver_tol_that_loosens_the_contact_tolerance_beyond_a_tenth_of_zeta_warns():
+    """On the iterative path the contact tolerance is 10 solver_tol (contact._splitting); the
+    fast preset's 1e-4 makes it zeta = 1e-3 itself (docs/tradeoffs.md section 7a)."""
+    base = {"dt": 0.04, "contact": "lagged", "far_field": "ewald", "solver": "auto", "solver_tol": 1e-4}
+    params = {"c": 0.6, "nu": 10.0, "zeta": 1e-3, "n": 1024}
+    assert [k for k, _ in advise(params, base)] == ["solver_tol"]
+    msg = dict(advise(params, base))["solver_tol"]
+    assert "0.001" in msg and "solver_tol <= 1e-05" in msg
+    assert advise(params, {**base, "solver_tol": 1e-5}) == []                     # contact tolerance zeta/10
+    assert advise({**params, "zeta": 1e-2}, base) == []                           # 1e-3 = zeta/10
+    assert advise({**params, "n": 100}, base) == []                               # auto: the dense path
+    assert [k for k, _ in advise({**params, "n": 100}, {**base, "solver": "iterative"})] == ["solver_tol"]
+    assert advise(params, {**base, "far_field": "none"}) == []                    # exact sparse solve
+    assert advise({**params, "nu": 0.0}, {**base, "contact": "paper"}) == []       # no complementarity solve

@@ -60,7 +60,7 @@ import numba
 import numpy as np
 
 from .nearfield import find_pairs
-from .spec import COMPLEMENTARITY, CONTACT_METHODS  # noqa: F401  (declared with the settings; re-exported)
+from .spec import COMPLEMENTARITY, CONTACT_METHODS, CONTACT_TOL_PER_SOLVER_TOL  # noqa: F401  (declared with the settings; re-exported)
 
 #: Relative tolerance of "touching" for the paper's methods: gap <= zeta (1 + TOUCH).
 TOUCH = 1e-6
@@ -414,7 +414,7 @@ def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps):
     m = jm.shape[0]
     q = np.zeros(m)
     u = rel0
-    tol = max(tol, 10.0 * getattr(system, "solver_tol", 0.0))   # q is only as good as the solves
+    tol = max(tol, CONTACT_TOL_PER_SOLVER_TOL * getattr(system, "solver_tol", 0.0))   # q is only as good as the solves
     inset = np.zeros(p, dtype=bool)
     d0 = rows = None
     hist_q, hist_g = [], []

@@ -132,6 +132,12 @@ DENSE_FRICTION_DT = 0.01
 #: At and above this area fraction, with friction, exact contacts at dt = 0.01 overlapped beyond
 #: repair in every test run where lagged ones still ran (docs/tradeoffs.md section 7).
 EXACT_FRICTION_FAILS_C = 0.7
+#: On the iterative path the contact solve's tolerance is CONTACT_TOL_PER_SOLVER_TOL x solver_tol
+#: (contact._splitting: the forces cannot be more accurate than the solves); above this fraction
+#: of zeta slowly approaching pairs are left to the overlap correction instead of carrying a
+#: force (2-5 % of the contacts at 10 solver_tol = zeta, 0.4 % at zeta/10: docs/tradeoffs.md 7a).
+CONTACT_TOL_PER_SOLVER_TOL = 10.0
+CONTACT_TOL_ZETA_FRACTION = 0.1
 #: The random start places the spheres on a square lattice first (cell.random_configuration),
 #: with surface gaps of at least max(START_GAP, 2 zeta).
 START_GAP = 0.05
@@ -225,6 +231,17 @@ def inert(params: Mapping[str, Any], settings: Mapping[str, Any]) -> list[tuple[
     return out
 
 
+def _iterative_contact_tolerance(params: Mapping[str, Any], settings: Mapping[str, Any]) -> float:
+    """The contact solve's tolerance set by solver_tol (0 where solver_tol has no effect: the
+    dense path, far_field = "none", contact methods without a complementarity solve)."""
+    keys = ("solver", "far_field", "solver_tol")
+    if "n" not in params or any(k not in settings for k in keys) or settings["contact"] not in COMPLEMENTARITY:
+        return 0.0
+    if settings["far_field"] != "ewald" or solver_used(params["n"], settings) != "iterative":
+        return 0.0
+    return CONTACT_TOL_PER_SOLVER_TOL * settings["solver_tol"]
+
+
 def advise(params: Mapping[str, Any], settings: Mapping[str, Any]) -> list[tuple[str, str]]:
     """``(name, message)`` for every way a run lies outside the validated range: it still runs
     (``monostress sweep`` and ``simulate`` print these once)."""
@@ -241,6 +258,14 @@ def advise(params: Mapping[str, Any], settings: Mapping[str, Any]) -> list[tuple
                                 f"{EXACT_FRICTION_FAILS_C:g}: such runs overlapped beyond repair in every test "
                                 f"(docs/tradeoffs.md section 7); contact = 'lagged' runs there and agrees with "
                                 f"'exact' where both run")))
+    if _iterative_contact_tolerance(params, settings) > CONTACT_TOL_ZETA_FRACTION * params.get("zeta", math.inf):
+        tol = settings["solver_tol"]
+        out.append(("solver_tol", (f"solver_tol = {tol:g} on the iterative path makes the contact tolerance "
+                                   f"{CONTACT_TOL_PER_SOLVER_TOL * tol:g}, more than {CONTACT_TOL_ZETA_FRACTION:g} "
+                                   f"zeta = {CONTACT_TOL_ZETA_FRACTION * params['zeta']:g}: some approaching pairs "
+                                   f"overlap instead of carrying a contact force (2-5 % of the contacts at "
+                                   f"solver_tol = zeta/10; docs/tradeoffs.md section 7a); use solver_tol <= "
+                                   f"{CONTACT_TOL_ZETA_FRACTION * params['zeta'] / CONTACT_TOL_PER_SOLVER_TOL:g}")))
     if math.isinf(nu) and c > ROLLING_JAM_C:
         out.append(("nu", (f"nu = inf at c = {c:g} > {ROLLING_JAM_C:g}: rolling spheres jam there (the paper "
                            f"could not simulate it and used nu = 10 above c = 0.4); expect step halvings, "
