@@ -3,7 +3,9 @@ checkpoint sink, :class:`~monostress.runcontext.CheckpointSink`).
 
 A checkpoint is taken at a step boundary. It holds the configuration (centres, strain, time),
 the model's step counter (which decides when a reused far field is rebuilt), the iterative
-solver's warm start (so that a resumed run takes the same iterations, bit for bit), the per-step
+solver's warm start and, with friction, the last contact solution its contact solve starts from
+(so that a resumed run takes the same iterations, bit for bit; arrays ``start_*``, empty
+otherwise, and absent from checkpoints written before they existed, which resume as empty), the per-step
 observables so far, the saved series rows and the run's :class:`Counters`, each counter under
 its own name. Its ``signature`` names the model version, this format and everything that
 determines the run; a checkpoint with another signature belongs to another run (or an older
@@ -16,6 +18,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .contact import ContactSolution, candidates_among
 from .integrate import State
 from .spec import STEP_COLUMNS
 
@@ -53,6 +56,30 @@ class Resume:
     counters: Counters
     warm: np.ndarray | None = None   # the iterative solver's warm start (its next shear solve's x0)
     sizes: np.ndarray | None = None  # (N + 1,) clusters of each size m over the window's saved steps
+    contact_start: ContactSolution | None = None   # where the next contact solve starts (friction)
+
+
+_START = ("i", "j", "r", "lam", "t")
+
+
+def _start_arrays(sol: ContactSolution | None) -> dict[str, np.ndarray]:
+    if sol is None:
+        return {f"start_{k}": np.zeros((0, 2) if k == "r" else 0) for k in _START}
+    ct = sol.contacts
+    t = np.zeros(0) if sol.t is None else np.asarray(sol.t, dtype=float)
+    return {"start_i": np.asarray(ct.i, dtype=np.int64), "start_j": np.asarray(ct.j, dtype=np.int64),
+            "start_r": np.asarray(ct.r, dtype=float), "start_lam": np.asarray(sol.lam, dtype=float), "start_t": t}
+
+
+def _start_from(arrays) -> ContactSolution | None:
+    if "start_i" not in arrays or np.size(arrays["start_i"]) == 0:
+        return None
+    i, j = np.array(arrays["start_i"], dtype=np.int64), np.array(arrays["start_j"], dtype=np.int64)
+    r = np.array(arrays["start_r"], dtype=float).reshape(-1, 2)
+    ct = candidates_among((i, j, r), np.inf)   # the same i, j, r, with n, tau and gap from r
+    t = np.array(arrays["start_t"], dtype=float)
+    return ContactSolution(ct, np.array(arrays["start_lam"], dtype=float), t if t.size else None,
+                           np.zeros(0), np.zeros((2, 2)))
 
 
 def pack(signature: str, r: Resume) -> dict[str, np.ndarray]:
@@ -65,6 +92,7 @@ def pack(signature: str, r: Resume) -> dict[str, np.ndarray]:
         **{f"counter_{f.name}": np.array(getattr(r.counters, f.name)) for f in fields(Counters)},
         "warm": np.zeros(0) if r.warm is None else np.asarray(r.warm, dtype=float),
         "sizes": np.asarray(r.sizes, dtype=np.int64),
+        **_start_arrays(r.contact_start),
     }
 
 
@@ -87,6 +115,7 @@ def unpack(arrays, signature: str) -> Resume | None:
                       saved=[tuple(row) for row in np.asarray(arrays["saved"])],
                       counters=counters,
                       warm=np.array(arrays["warm"], dtype=float) if np.size(arrays["warm"]) else None,
-                      sizes=np.array(arrays["sizes"], dtype=np.int64))
+                      sizes=np.array(arrays["sizes"], dtype=np.int64),
+                      contact_start=_start_from(arrays))
     except (KeyError, ValueError, TypeError):
         return None

@@ -130,6 +130,26 @@ def lag(ct: Contacts, base: Contacts) -> np.ndarray:
     return gap
 
 
+def carried_forces(ct: Contacts, start: ContactSolution | None, tangential: bool) -> np.ndarray | None:
+    """The forces q = [lambda; -t] of ``start`` (a previous :class:`ContactSolution`) on the
+    candidates ``ct``: matched like :func:`lag` (the same (i, j), the nearest image, closer than
+    1), zero for the others, projected onto the friction cones by the caller. None if ``start``
+    carries no force."""
+    if start is None or not np.any(start.lam > 0.0) or not len(ct):
+        return None
+    base = start.contacts
+    p = len(ct)
+    q = np.zeros(2 * p if tangential else p)
+    lam = np.zeros(p)
+    _lag_gaps(ct.i, ct.j, ct.r, base.i, base.j, base.r, np.asarray(start.lam, dtype=float), lam)
+    q[:p] = lam
+    if tangential and start.t is not None:
+        t = np.zeros(p)
+        _lag_gaps(ct.i, ct.j, ct.r, base.i, base.j, base.r, np.asarray(start.t, dtype=float), t)
+        q[p:] = -t
+    return q
+
+
 @numba.njit(cache=True)
 def _lag_gaps(ci, cj, cr, bi, bj, br, bgap, gap):
     for k in range(ci.shape[0]):
@@ -336,10 +356,12 @@ class ContactSolution:
 
 def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *, dt: float = 0.01,
                    iterations: int = 3, tol: float = 1e-10, max_sweeps: int = 1000,
-                   lagged_gap: np.ndarray | None = None) -> ContactSolution:
+                   lagged_gap: np.ndarray | None = None, start: ContactSolution | None = None) -> ContactSolution:
     """Contact forces for the candidate contacts ``ct`` given the factorised SD ``system``
     (:class:`.solve.System`) at the same configuration. ``lagged``: ``lagged_gap`` (:func:`lag`)
-    gives the step-start gaps and ``dt`` the length of the (sub)step."""
+    gives the step-start gaps and ``dt`` the length of the (sub)step. ``start``: the previous
+    evaluation's solution, where the scalable splitting with friction starts from
+    (:func:`_splitting`, ``q0``); no effect elsewhere."""
     nsph = system.n
     gd = system.shear_rate
     tangential = nu > 0.0
@@ -360,7 +382,8 @@ def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *,
         if method == "lagged" and tangential:
             nus[gap > zeta * (1.0 + TOUCH_FRICTION)] = 0.0    # not touching yet: no friction
         if scalable:
-            q, sweeps = _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps)
+            q0 = carried_forces(ct, start, tangential) if tangential else None
+            q, sweeps = _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0)
         else:
             d = jm @ system.response(jm.T)
             d = 0.5 * (d + d.T)
@@ -394,7 +417,7 @@ def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *,
 MAX_OUTER = 60
 
 
-def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps):
+def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0=None):
     """The complementarity problem of the ``exact`` and ``lagged`` methods on a scalable system
     (``near_response``: the sparse near-field response K0 f; ``velocities``: the full solve)
     without the response matrix D = J K J^T (docs/sd_scale_solve.md section 5).
@@ -409,19 +432,37 @@ def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps):
     last ANDERSON iterates, projected back onto the friction cones (lambda >= 0, |t| <= nu
     lambda). Stops when |G(q) - q| <= ``tol`` |G(q)| (max norm) and no inactive contact violates
     its constraint; ``-MAX_OUTER`` if not (counted by the run). Returns (q = [lambda; -t], outer
-    iterations)."""
+    iterations).
+
+    ``q0``: forces to start from instead of zero (:func:`carried_forces` of the previous
+    evaluation; projected onto the cones here): the contacts it loads start in the active set,
+    and the first u is that of one full solve with q0. The fixed point and the stopping test are
+    the same; with friction the iteration from q0 needs a quarter to a third fewer far-field
+    products (docs/sd_scale_solve.md section 5)."""
     p = len(b)
     m = jm.shape[0]
-    q = np.zeros(m)
-    u = rel0
     tol = max(tol, CONTACT_TOL_PER_SOLVER_TOL * getattr(system, "solver_tol", 0.0))   # q is only as good as the solves
     inset = np.zeros(p, dtype=bool)
     d0 = rows = None
     hist_q, hist_g = [], []
+    build = q0 is not None and bool(np.any(q0[:p] > 0.0))
+    if build:
+        q = np.array(q0, dtype=float)
+        q[:p] = np.maximum(q[:p], 0.0)
+        if tangential:
+            with np.errstate(invalid="ignore"):       # inf x 0: no bound (rolling)
+                bound = np.where(np.isinf(nus), np.inf, nus * q[:p])
+            q[p:] = np.clip(q[p:], -bound, bound)
+        inset |= q[:p] > 0.0
+        u = jm @ system.velocities(generalised_force(jm, q[:p], -q[p:] if tangential else None)) + u_inf
+    else:
+        q = np.zeros(m)
+        u = rel0
     for outer in range(1, MAX_OUTER + 1):
         slack = -tol * max(1.0, float(np.max(np.abs(u[:p]))))
         grow = (~inset) & (u[:p] + b < slack)
-        if grow.any():
+        if grow.any() or build:
+            build = False
             inset |= grow
             act = np.flatnonzero(inset)
             rows = np.concatenate([act, p + act]) if tangential else act

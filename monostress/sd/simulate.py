@@ -96,6 +96,12 @@ class Model:
         self._far = None
         self.solver = spec.solver_used(n, SETTINGS.as_dict(settings))
         self.warm = None            # iterative solver: the last shear solve's far-field forces (x0)
+        # iterative solver, lagged contacts with friction: the contact solve starts from the last
+        # evaluation's forces (21-28 % fewer far-field products; with exact contacts 9-13 % more,
+        # so not there: docs/sd_scale_solve.md section 5)
+        self.carry = self.solver == "iterative" and settings.far_field == "ewald" and self.nu > 0.0 \
+            and settings.contact == "lagged"
+        self.contact_start = None   # that ContactSolution (with carry only)
         self.solver_log = SolverCounts()
         self.lagged = settings.contact == "lagged"
         self._h = settings.dt       # length of the (sub)step being taken (lagged contacts)
@@ -137,7 +143,9 @@ class Model:
                 self._base = ct
             lagged_gap = lag(ct, self._base)
         sol = solve_contacts(system, ct, self.zeta, self.nu, s.contact, dt=self._h if self.lagged else s.dt,
-                             iterations=s.iterations, lagged_gap=lagged_gap)
+                             iterations=s.iterations, lagged_gap=lagged_gap, start=self.contact_start)
+        if self.carry:
+            self.contact_start = sol
         res = result(system, pos, self.box, sol.force, sol.dipole, parts=parts)
         if self.solver == "iterative" and s.far_field == "ewald":
             self.solver_log.add(system.log.iterations)
@@ -275,7 +283,7 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, ctx: Ru
         for name in STEP_COLUMNS:
             r.columns[name][:found.k] = found.columns[name]
         r = Resume(found.k, found.state, found.model_step, r.columns, found.saved, found.counters, found.warm,
-                   found.sizes)
+                   found.sizes, found.contact_start)
         model._step = r.model_step
     k0, cnt, cols, saved, sizes = r.k, r.counters, r.columns, r.saved, r.sizes
     # the averaging window of the cluster-size histogram: discard <= strain < the last whole block's end
@@ -286,6 +294,7 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, ctx: Ru
         every = max(model.far_every, every - every % model.far_every)
     model(state.pos, state.gamma)   # compile / load the numba kernels outside the timed loop
     model.warm = r.warm             # (and undo what that evaluation left for the next one)
+    model.contact_start = r.contact_start
     model.solver_log = SolverCounts(cnt.solver_iterations, cnt.solver_solves, cnt.solver_iters_max)
     wall0, cpu0 = cnt.wall_s, cnt.cpu_s
     angle = np.zeros(len(state.pos)) if ctx.trajectory is not None else None
@@ -331,7 +340,8 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, ctx: Ru
             ctx.progress((k + 1) * dt, steps * dt)
         if sink is not None and (k + 1) % every == 0 and k + 1 < steps:
             _count(cnt, model, wall0 + time.perf_counter() - t0, cpu0 + time.process_time() - c0)
-            sink.save(pack(signature, Resume(k + 1, state, model._step, cols, saved, cnt, model.warm, sizes)))
+            sink.save(pack(signature, Resume(k + 1, state, model._step, cols, saved, cnt, model.warm, sizes,
+                                             model.contact_start)))
     _count(cnt, model, wall0 + time.perf_counter() - t0, cpu0 + time.process_time() - c0)
     out = _summarise(cols, saved, cnt, s, steps, dt, box, k0, model.solver)
     if sink is not None:

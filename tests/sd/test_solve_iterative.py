@@ -236,3 +236,46 @@ def test_a_run_with_the_iterative_system_follows_the_dense_one(monkeypatch, far_
     for key in ("eta", "n1", "n2", "eta_hydro", "eta_contact_force"):
         assert rel(it.steps[key], dense.steps[key]) <= 1e-6, key
     assert np.abs(it.final - dense.final).max() <= 1e-8
+
+
+def test_carried_forces_follow_the_pair_and_its_nearest_image():
+    """carried_forces maps a previous solution onto new candidates like lag(): the same (i, j),
+    the nearest image closer than 1; zero for pairs it did not carry."""
+    r = np.array([[2.001, 0.0], [0.0, 2.0], [1.5, 1.5]])
+    base = ct.candidates_among((np.array([0, 1, 2]), np.array([1, 2, 3]), r), 1.0)
+    prev = ct.ContactSolution(base, np.array([1.0, 0.0, 3.0]), np.array([0.5, -0.25, 0.0]), np.zeros(12),
+                              np.zeros((2, 2)))
+    # now: pair (0, 1) moved a little, pair (1, 2) another image 40 away, (2, 3) gone, (0, 3) new
+    r2 = np.array([[2.0, 0.01], [0.0, -38.0], [2.0, 0.0]])
+    now = ct.candidates_among((np.array([0, 1, 0]), np.array([1, 2, 3]), r2), 50.0)
+    q = ct.carried_forces(now, prev, tangential=True)
+    assert np.array_equal(q, [1.0, 0.0, 0.0, -0.5, 0.0, 0.0])        # [lambda; -t]
+    assert np.array_equal(ct.carried_forces(now, prev, tangential=False), [1.0, 0.0, 0.0])
+    nothing = ct.ContactSolution(base, np.zeros(3), np.zeros(3), np.zeros(12), np.zeros((2, 2)))
+    assert ct.carried_forces(now, nothing, True) is None and ct.carried_forces(now, None, True) is None
+
+
+@pytest.mark.parametrize("nu", [0.5, 10.0, math.inf])
+def test_the_splitting_started_from_the_previous_forces_finds_the_same_solution(nu):
+    """Started from the forces of a nearby configuration (the previous RK4 stage), the splitting
+    reaches the cold start's solution (the fixed point is the same; docs/sd_scale_solve.md 5) to
+    the contact tolerance (what it saves is measured by benchmarks/bench_contact_start.py)."""
+    zeta, gamma = 1e-3, 0.3
+    pos, box = scene(100, 0.6, gamma)
+    it0 = si.IterativeSystem(pos, box, gamma, solver_tol=TOL)
+    first = ct.solve_contacts(it0, ct.candidates_among(it0.pairs, zeta + 0.04), zeta, nu, "lagged")
+    assert first.active >= 3
+    # a nearby configuration (as the next RK4 stage is): every centre moved by up to 1e-4, then
+    # pairs closer than zeta pushed back to it
+    shift = 1e-4 * np.random.default_rng(3).uniform(-1.0, 1.0, pos.shape)
+    pos2 = ct.push_apart(pos + shift, box, gamma, zeta, passes=50)[0]
+    sols = []
+    for start in (None, first):
+        it = si.IterativeSystem(pos2, box, gamma, solver_tol=TOL)
+        sols.append(ct.solve_contacts(it, ct.candidates_among(it.pairs, zeta + 0.04), zeta, nu, "lagged",
+                                      start=start))
+    cold, warm = sols
+    assert warm.active == cold.active >= 3
+    assert rel(warm.lam, cold.lam) <= 1e-6 and rel(warm.force, cold.force) <= 1e-6
+    assert rel(warm.t, cold.t) <= 1e-6
+    assert not np.array_equal(warm.lam, cold.lam)       # it did start elsewhere

@@ -129,6 +129,34 @@ def test_an_iterative_run_resumes_bit_identically(tmp_path):
         assert out.summary[key] == ref.summary[key]
 
 
+@pytest.mark.heavy
+def test_a_frictional_lagged_run_resumes_with_the_contact_start_bit_identically(tmp_path):
+    """With lagged contacts and friction the contact solve starts from the previous evaluation's
+    forces (Model.carry); the checkpoint carries them, so a killed run resumes into exactly the
+    uninterrupted run's numbers."""
+    # (contacts from step 55 on: the checkpoint at step 60 holds force-carrying ones)
+    kw = dict(c=0.7, zeta=1e-3, nu=10.0, n=16, strain=0.7, seed=1, discard=0.0, block=0.35, solver="iterative",
+              contact="lagged", solver_tol=1e-6)
+    ref = sim.simulate(**kw)
+    with pytest.raises(KeyboardInterrupt):
+        sim.simulate(**kw, ctx=RunContext(checkpoint=_DieAfterSave(tmp_path / "ck.npz"), checkpoint_every=0.6))
+    saved = np.load(tmp_path / "ck.npz")
+    assert np.count_nonzero(saved["start_lam"] > 0) >= 1 and saved["start_t"].size == saved["start_lam"].size
+    out = sim.simulate(**kw, ctx=RunContext(checkpoint=CheckpointFile(tmp_path / "ck.npz"), checkpoint_every=0.6))
+    assert out.summary["resumed_at_step"] == 60
+    for col in spec.STEP_COLUMNS:
+        assert np.array_equal(out.steps[col], ref.steps[col]), col
+    assert np.array_equal(out.final, ref.final)
+    # and the start matters: the same run with every contact solve from zero is another trajectory
+    model = sim.Model(16, 0.7, 1e-3, 10.0, spec.SETTINGS.validate({k: kw[k] for k in ("solver", "contact",
+                                                                                        "solver_tol")}))
+    assert model.carry
+    model.carry = False
+    cold = sim.run(model, cell.random_configuration(16, 0.7, 1, gap=spec.START_GAP).pos, 70)
+    assert not np.array_equal(cold.steps["eta"], ref.steps["eta"])
+    assert np.abs(cold.steps["eta"] - ref.steps["eta"]).max() <= 1e-4 * np.abs(ref.steps["eta"]).max()
+
+
 def test_the_run_model_uses_the_matrix_free_far_field():
     model = sim.Model(9, 0.4, 1e-2, 0.0, spec.SETTINGS.validate(solver="iterative", far_field_every=1))
     conf = cell.random_configuration(9, 0.4, 1)
