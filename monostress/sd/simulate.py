@@ -216,8 +216,11 @@ def run_point(params, settings, ctx: RunContext = NO_CONTEXT) -> SimOutput:
     p, s = PARAMS.record(params), SETTINGS.record(settings)
     model = Model(p.n, p.c, p.zeta, p.nu, s)
     conf = random_configuration(p.n, p.c, p.seed, gap=max(spec.START_GAP, 2.0 * p.zeta))
+    # a run whose contact solve starts from the previous forces resumes only from checkpoints
+    # that hold them (written since Model.carry; the signature of every other run is unchanged)
+    carry = {"contact_start": True} if model.carry else {}
     signature = json.dumps({"model": MODEL_VERSION, "checkpoint_format": CHECKPOINT_FORMAT,
-                            **PARAMS.as_dict(p), **SETTINGS.as_dict(s)}, sort_keys=True)
+                            **PARAMS.as_dict(p), **SETTINGS.as_dict(s), **carry}, sort_keys=True)
     return run(model, conf.pos, int(round(p.strain / s.dt)), ctx=ctx, signature=signature)
 
 
