@@ -34,7 +34,7 @@ status=0
 
 # --- the runs: config, then trajectory_every in steps (0: none) -----------------------------
 SWEEPS="n1_origin:0 contact_check:0 n1_knobs:0 finite_size_small:0 finite_size_400:0 finite_size_1600_a:0
-finite_size_1600_b:0 clusters_1024:12 clusters_1024_dense:25"
+finite_size_1600_b:0 clusters_1024:12 clusters_1024_dense_a:25 clusters_1024_dense_b:25"
 for z in 1e-3 1e-2; do for nu in 0 0.5 10; do for s in 1 2; do SWEEPS="$SWEEPS dense_z${z}_nu${nu}_s$s:0"; done; done; done
 
 if [ "$FIGURES_ONLY" = 0 ]; then
