@@ -3,13 +3,13 @@ checkpoint sink, :class:`~monostress.runcontext.CheckpointSink`).
 
 A checkpoint is taken at a step boundary. It holds the configuration (centres, strain, time),
 the model's step counter (which decides when a reused far field is rebuilt), the iterative
-solver's warm start and, with friction, the last contact solution its contact solve starts from
-(so that a resumed run takes the same iterations, bit for bit; arrays ``start_*``, empty
-otherwise, and absent from checkpoints written before they existed, which resume as empty), the per-step
-observables so far, the saved series rows and the run's :class:`Counters`, each counter under
-its own name. Its ``signature`` names the model version, this format and everything that
-determines the run; a checkpoint with another signature belongs to another run (or an older
-format) and is ignored.
+solver's warm start and, with lagged contacts and friction, the last contact solution its
+contact solve starts from (so that a resumed run takes the same iterations, bit for bit; arrays
+``start_*``, empty otherwise; the runs that use them have their own signature, so checkpoints
+from before they existed are not resumed into them), the per-step observables so far, the
+saved series rows and the run's :class:`Counters`, each counter under its own name. Its
+``signature`` names the model version, this format and everything that determines the run; a
+checkpoint with another signature belongs to another run (or an older format) and is ignored.
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ class Resume:
     counters: Counters
     warm: np.ndarray | None = None   # the iterative solver's warm start (its next shear solve's x0)
     sizes: np.ndarray | None = None  # (N + 1,) clusters of each size m over the window's saved steps
-    contact_start: ContactSolution | None = None   # where the next contact solve starts (friction)
+    contact_start: ContactSolution | None = None   # where the next contact solve starts (Model.carry)
 
 
 _START = ("i", "j", "r", "lam", "t")

@@ -437,8 +437,9 @@ def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0=
     ``q0``: forces to start from instead of zero (:func:`carried_forces` of the previous
     evaluation; projected onto the cones here): the contacts it loads start in the active set,
     and the first u is that of one full solve with q0. The fixed point and the stopping test are
-    the same; with friction the iteration from q0 needs a quarter to a third fewer far-field
-    products (docs/sd_scale_solve.md section 5)."""
+    the same. With lagged contacts and friction it needs a fifth to a quarter fewer far-field
+    products, with exact contacts about a tenth more, so runs use it with lagged contacts only
+    (``simulate.Model.carry``; docs/sd_scale_solve.md section 5)."""
     p = len(b)
     m = jm.shape[0]
     tol = max(tol, CONTACT_TOL_PER_SOLVER_TOL * getattr(system, "solver_tol", 0.0))   # q is only as good as the solves
