@@ -2,7 +2,7 @@
 # Regenerate results/beyond/ (issue "Beyond the paper's reach"): run the study's configs into
 # results/beyond/store, then draw every figure of monostress.figures.beyond into results/beyond/.
 #
-#   bash scripts/make_beyond_results.sh                  # everything (estimated 25-35 h on 2 cores)
+#   bash scripts/make_beyond_results.sh                  # everything (estimated 60-65 h of CPU, 30-35 h on 2 cores)
 #   bash scripts/make_beyond_results.sh --figures-only   # only redraw from the committed store
 #   bash scripts/make_beyond_results.sh -j 4             # worker processes per sweep (default 2)
 #
