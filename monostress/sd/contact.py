@@ -448,12 +448,7 @@ def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0=
     hist_q, hist_g = [], []
     build = q0 is not None and bool(np.any(q0[:p] > 0.0))
     if build:
-        q = np.array(q0, dtype=float)
-        q[:p] = np.maximum(q[:p], 0.0)
-        if tangential:
-            with np.errstate(invalid="ignore"):       # inf x 0: no bound (rolling)
-                bound = np.where(np.isinf(nus), np.inf, nus * q[:p])
-            q[p:] = np.clip(q[p:], -bound, bound)
+        q = _onto_cones(np.array(q0, dtype=float), nus, p, tangential)
         inset |= q[:p] > 0.0
         u = jm @ system.velocities(generalised_force(jm, q[:p], -q[p:] if tangential else None)) + u_inf
     else:
@@ -504,14 +499,17 @@ def _anderson(hist_q, hist_g, q, g, nus, p, tangential):
     df = np.diff(f, axis=0)
     dg = np.diff(np.array(hist_g), axis=0)
     coef = np.linalg.lstsq(df.T, f[-1], rcond=None)[0]
-    out = g - dg.T @ coef
-    lam = np.maximum(out[:p], 0.0)
-    out[:p] = lam
+    return _onto_cones(g - dg.T @ coef, nus, p, tangential)
+
+
+def _onto_cones(q, nus, p, tangential):
+    """q = [lambda; -t] projected in place onto lambda >= 0, |t| <= nu lambda; returns q."""
+    q[:p] = np.maximum(q[:p], 0.0)
     if tangential:
         with np.errstate(invalid="ignore"):       # inf x 0: no bound (rolling)
-            bound = np.where(np.isinf(nus), np.inf, nus * lam)
-        out[p:] = np.clip(out[p:], -bound, bound)
-    return out
+            bound = np.where(np.isinf(nus), np.inf, nus * q[:p])
+        q[p:] = np.clip(q[p:], -bound, bound)
+    return q
 
 
 def push_apart(pos: np.ndarray, box: float, gamma: float, zeta: float, passes: int = 10):
