@@ -4,6 +4,7 @@ section 5: is the dense monolayer ordered?).
 
     python scripts/order_parameters.py results/beyond/store/checkpoints/sd/*.npz
     python scripts/order_parameters.py --start 400:0.74:1:1e-3      # a random start only (n:c:seed:zeta)
+    python scripts/order_parameters.py --start 400:0.74:1:1e-3:disordered   # ... with start = "disordered"
 """
 
 from __future__ import annotations
@@ -24,26 +25,27 @@ def _row(pos, box, gamma) -> str:
             f"global {o6['global']:.3f}, neighbours {o4['neighbours']:.2f}")
 
 
-def _start(n, c, seed, zeta):
-    return random_configuration(n, c, seed, gap=spec.required_start_gap(zeta))
+def _start(n, c, seed, zeta, start="lattice"):
+    return random_configuration(n, c, seed, gap=spec.required_start_gap(zeta), start=start)
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("checkpoints", nargs="*")
-    ap.add_argument("--start", action="append", default=[], metavar="N:C:SEED:ZETA")
+    ap.add_argument("--start", action="append", default=[], metavar="N:C:SEED:ZETA[:START]")
     a = ap.parse_args()
     for text in a.start:
-        n, c, seed, zeta = text.split(":")
-        cfg = _start(int(n), float(c), int(seed), float(zeta))
-        print(f"start N = {n}, c = {c}, seed {seed}: {_row(cfg.pos, cfg.L, 0.0)}")
+        n, c, seed, zeta, *start = text.split(":")
+        cfg = _start(int(n), float(c), int(seed), float(zeta), *start)
+        print(f"start N = {n}, c = {c}, seed {seed} ({(start or ['lattice'])[0]}): {_row(cfg.pos, cfg.L, 0.0)}")
     for path in a.checkpoints:
         with np.load(path) as z:
             s = json.loads(str(z["signature"]))
             pos, gamma, strain = z["pos"], float(z["gamma"]), float(z["time"])
-        cfg = _start(s["n"], s["c"], s["seed"], s["zeta"])
+        cfg = _start(s["n"], s["c"], s["seed"], s["zeta"], s.get("start", "lattice"))
         box = box_side(s["n"], s["c"])
-        print(f"N = {s['n']}, c = {s['c']}, zeta = {s['zeta']}, nu = {s['nu']}, seed {s['seed']}:")
+        print(f"N = {s['n']}, c = {s['c']}, zeta = {s['zeta']}, nu = {s['nu']}, seed {s['seed']}, "
+              f"start {s.get('start', 'lattice')}:")
         print(f"  start:          {_row(cfg.pos, cfg.L, 0.0)}")
         print(f"  at strain {strain:5.1f}: {_row(pos, box, gamma)}")
     return 0

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import InputError
 from .lattice import minimum_image, reduce_strain, wrap
-from .spec import PARAMS, lattice_start_gap
+from .spec import PARAMS, START_METHODS, lattice_start_gap
 
 
 def box_side(n: int, c: float) -> float:
@@ -161,22 +161,109 @@ def _mc_sweep(pos, order, moves, step, L, dmin):
     return accepted
 
 
-def random_configuration(n: int, c: float, seed: int, gap: float = 0.05, sweeps: int = 200) -> Configuration:
+def overlap_relaxation_python(pos, L, dmin, push, step) -> int:
+    """One steepest-descent step of the harmonic overlap energy E = sum (push - r)^2 / 2 over the
+    pairs closer than ``push`` (plain numpy: the twin of the compiled ``_overlap_step``): every
+    centre moves by ``step`` times its force, then wraps into [0, L). Moves ``pos`` in place;
+    returns how many pairs were closer than ``dmin`` before the step."""
+    i, j = np.triu_indices(pos.shape[0], 1)
+    d = minimum_image(pos[j] - pos[i], L, 0.0)
+    r = np.hypot(d[:, 0], d[:, 1])
+    near = r < push
+    i, j, d, r = i[near], j[near], d[near], r[near]
+    unit = np.where(r[:, None] > 0.0, d / np.where(r > 0.0, r, 1.0)[:, None], np.array([1.0, 0.0]))
+    push_ij = (push - r)[:, None] * unit
+    force = np.zeros_like(pos)
+    for q in range(len(i)):                 # the compiled kernel's order of additions
+        force[i[q]] -= push_ij[q]
+        force[j[q]] += push_ij[q]
+    pos[:] = np.mod(pos + step * force, L)
+    return int(np.count_nonzero(r < dmin))
+
+
+@numba.njit(cache=True)
+def _overlap_step(pos, L, dmin, push, step):
+    # overlap_relaxation_python, the same arithmetic pair by pair (i < j in row order)
+    n = pos.shape[0]
+    force = np.zeros_like(pos)
+    overlapping = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            dy = pos[j, 1] - pos[i, 1]
+            dy -= np.floor(dy / L + 0.5) * L
+            if abs(dy) >= push:
+                continue
+            dx = pos[j, 0] - pos[i, 0]
+            dx -= np.floor(dx / L + 0.5) * L
+            r = np.hypot(dx, dy)
+            if r >= push:
+                continue
+            if r < dmin:
+                overlapping += 1
+            ux, uy = (dx / r, dy / r) if r > 0.0 else (1.0, 0.0)
+            fx, fy = (push - r) * ux, (push - r) * uy
+            force[i, 0] -= fx
+            force[i, 1] -= fy
+            force[j, 0] += fx
+            force[j, 1] += fy
+    for i in range(n):
+        pos[i, 0] = np.mod(pos[i, 0] + step * force[i, 0], L)
+        pos[i, 1] = np.mod(pos[i, 1] + step * force[i, 1], L)
+    return overlapping
+
+
+#: The disordered start (:func:`disordered_centres`): pairs are pushed apart to PUSH_FACTOR x the
+#: required centre distance, so that the geometric approach of steepest descent reaches the
+#: required distance itself in finitely many steps; the step is stable for up to 1/(2 RELAX_STEP)
+#: = 5 overlapping neighbours per sphere and far below the harmonic energy's stiffest mode
+#: otherwise; MAX_RELAX_STEPS bounds the descent (1600 to 3600 steps at c = 0.74 to 0.78, N = 400).
+PUSH_FACTOR = 1.01
+RELAX_STEP = 0.1
+MAX_RELAX_STEPS = 100_000
+
+
+def disordered_centres(n: int, L: float, gap: float, rng) -> np.ndarray:
+    """(n, 2) centres in [0, L)^2 with every surface gap >= ``gap`` and no memory of a lattice:
+    uniform random centres, then steepest descent on the harmonic overlap energy until no pair
+    is closer than 2 + ``gap`` (the soft-disc minimisation of O'Hern et al. 2003; below
+    jamming it ends with no overlap; docs/sd.md section 1)."""
+    pos = rng.uniform(0.0, L, (n, 2))
+    dmin = 2.0 + gap
+    for _ in range(MAX_RELAX_STEPS):
+        if _overlap_step(pos, L, dmin, PUSH_FACTOR * dmin, RELAX_STEP) == 0:
+            # the last step moved the centres after the count: check the result itself
+            if min_gap(pos, L, 0.0) >= gap:
+                return pos
+    raise InputError(f"the disordered start found no configuration of {n} spheres with gaps >= {gap} "
+                     f"in a cell of side {L:.6g} after {MAX_RELAX_STEPS} relaxation steps: lower c")
+
+
+def random_configuration(n: int, c: float, seed: int, gap: float = 0.05, sweeps: int = 200,
+                         start: str = "lattice") -> Configuration:
     """A random non-overlapping configuration (every surface gap >= ``gap``), reproducible from
-    ``seed``: start from a square lattice (which holds any c < pi/4 with gaps
-    L/ceil(sqrt n) - 2) and randomise by hard-disc Monte Carlo (``sweeps`` attempted moves per
-    sphere, step adapted to about half acceptance)."""
+    ``seed``. ``start = "lattice"``: the spheres on randomly chosen sites of a square lattice
+    (which holds any c < pi/4 with gaps L/ceil(sqrt n) - 2); ``"disordered"``: uniform random
+    centres with the overlaps relaxed away (:func:`disordered_centres`). Then hard-disc Monte
+    Carlo randomises either (``sweeps`` attempted moves per sphere, step adapted to about half
+    acceptance). Above c = 0.7 the lattice start keeps its square order through the sweeps
+    (bond order psi4 0.9-1.0: results/beyond/README.md section 5); the disordered one has none."""
     check_cell(n, c)
     L = box_side(n, c)
-    m = math.ceil(math.sqrt(n))
-    spacing = L / m
-    if lattice_start_gap(n, c) < gap:
-        raise InputError(f"c = {c} with n = {n} leaves lattice gaps {spacing - 2:.3g} < the requested "
-                         f"minimum gap {gap}: lower c or the gap")
     rng = np.random.default_rng(seed)
-    sites = np.array([((k % m) + 0.5, (k // m) + 0.5) for k in range(m * m)]) * spacing
-    pos = sites[np.sort(rng.choice(m * m, n, replace=False))]
-    step = 0.5 * (spacing - 2.0 - gap) + 0.05
+    if start == "lattice":
+        m = math.ceil(math.sqrt(n))
+        spacing = L / m
+        if lattice_start_gap(n, c) < gap:
+            raise InputError(f"c = {c} with n = {n} leaves lattice gaps {spacing - 2:.3g} < the requested "
+                             f"minimum gap {gap}: lower c or the gap")
+        sites = np.array([((k % m) + 0.5, (k // m) + 0.5) for k in range(m * m)]) * spacing
+        pos = sites[np.sort(rng.choice(m * m, n, replace=False))]
+        step = 0.5 * (spacing - 2.0 - gap) + 0.05
+    elif start == "disordered":
+        pos = disordered_centres(n, L, gap, rng)
+        step = 0.5 * (math.sqrt(math.pi / c) - 2.0 - gap) + 0.05   # as the lattice of a square n
+    else:
+        raise InputError(f"start must be one of {START_METHODS}, got {start!r}", key="start", value=start)
     dmin = 2.0 + gap
     for _ in range(sweeps):
         order = rng.permutation(n)

@@ -216,7 +216,7 @@ def run_point(params, settings, ctx: RunContext = NO_CONTEXT) -> SimOutput:
     (:func:`run`)."""
     p, s = PARAMS.record(params), SETTINGS.record(settings)
     model = Model(p.n, p.c, p.zeta, p.nu, s)
-    conf = random_configuration(p.n, p.c, p.seed, gap=spec.required_start_gap(p.zeta))
+    conf = random_configuration(p.n, p.c, p.seed, gap=spec.required_start_gap(p.zeta), start=s.start)
     return run(model, conf.pos, int(round(p.strain / s.dt)), ctx=ctx, signature=checkpoint_signature(p, s, model))
 
 

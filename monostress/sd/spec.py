@@ -32,6 +32,13 @@ FAR_FIELDS = ("ewald", "none")
 SOLVERS = ("auto", "dense", "iterative")
 #: Far field in the iterative path's preconditioner (docs/sd_scale_solve.md sections 2, 2a).
 PRECONDITIONERS = ("self", "pairs")
+#: The random start (cell.random_configuration): spheres on random sites of a square lattice, or
+#: uniform random centres with their overlaps relaxed away (docs/sd.md section 1).
+START_METHODS = ("lattice", "disordered")
+#: The disordered start refuses area fractions whose spheres, inflated by half the start gap,
+#: would cover more than this: the relaxation ended without overlap up to 0.82 (c = 0.78 with
+#: gap 0.05 at N = 100 and 400) and random packings of equal discs jam near 0.84.
+DISORDERED_START_COVER_MAX = 0.82
 #: ``solver = "auto"`` takes the iterative path above these N. The measured crossover of a whole
 #: RK4 step lies between 100 and 256 (docs/sd_scale_solve.md section 6); the threshold is higher
 #: so that every shipped config (tradeoff.toml has N = 196 and 400) stays on the dense path that
@@ -81,6 +88,10 @@ SETTINGS = Schema("SDSettings", (
           recorded_at_default=False,
           help="far field in the iterative path's preconditioner: self (the periodic self blocks) | pairs "
                "(also the pairwise-additive far-field resistance of pairs closer than 2.6a: fewer iterations)"),
+    Param("start", str, default="lattice", choices=START_METHODS, in_id_at_default=False,
+          recorded_at_default=False,
+          help="random start: lattice (random sites of a square lattice; keeps square order above c = 0.7) | "
+               "disordered (uniform random centres, overlaps relaxed away); then hard-disc Monte Carlo"),
 ))
 
 
@@ -192,9 +203,14 @@ def validate(params: Mapping[str, Any], settings: Mapping[str, Any]) -> Iterator
     c, n, strain, zeta = params["c"], params["n"], params["strain"], params["zeta"]
     dt, discard, block = settings["dt"], settings["discard"], settings["block"]
     have, need = start_gap(n, c, zeta)
-    if have < need:
+    if settings["start"] == "lattice" and have < need:
         yield "c", (f"{format_value(c)} with n = {n} is too dense for the random start: its square lattice "
-                    f"leaves lattice gaps {have:.3g} < {need:.3g}; lower c or use a square number n")
+                    f"leaves lattice gaps {have:.3g} < {need:.3g}; lower c, use a square number n or "
+                    f"start = 'disordered'")
+    cover = c * (1.0 + 0.5 * need) ** 2
+    if settings["start"] == "disordered" and cover > DISORDERED_START_COVER_MAX:
+        yield "c", (f"{format_value(c)} is too dense for the disordered start: with its gaps >= {need:.3g} the "
+                    f"spheres would cover {cover:.3g} > {DISORDERED_START_COVER_MAX} of the cell; lower c or zeta")
     if strain < dt:
         yield "strain", f"{format_value(strain)} is shorter than one time step dt = {format_value(dt)}"
     elif discard >= strain:

@@ -283,6 +283,6 @@ def test_checkpoints_written_before_a_later_setting_keep_their_signature():
     p, s = spec.PARAMS.record(params), spec.SETTINGS.validate(settings)
     model = sim.Model(p.n, p.c, p.zeta, p.nu, s)
     assert sim.checkpoint_signature(p, s, model) == OLD_SIGNATURE
-    s2 = spec.SETTINGS.validate({**settings, "preconditioner": "pairs"})
+    s2 = spec.SETTINGS.validate({**settings, "preconditioner": "pairs", "start": "disordered"})
     signed = json.loads(sim.checkpoint_signature(p, s2, sim.Model(p.n, p.c, p.zeta, p.nu, s2)))
-    assert signed["preconditioner"] == "pairs"
+    assert signed["preconditioner"] == "pairs" and signed["start"] == "disordered"
