@@ -39,10 +39,18 @@ def test_run_ids_are_pinned(recomputed, expected):
     assert sorted(recomputed["runs"]) == sorted(expected["runs"])
 
 
+#: Results a run reports that did not exist when the pins were made (counts added beside the
+#: pinned numbers, which stay bit-identical); no other new result may appear.
+ADDED_SINCE_PINNING = {"contact_solves", "contact_solves_nonconverged"}
+
+
 @pytest.mark.parametrize("part", ["params", "settings", "results", "tables"])
 def test_runs_are_bit_identical(recomputed, expected, part):
     for run_id, want in expected["runs"].items():
         got = recomputed["runs"][run_id]
+        if part == "results":
+            assert set(got[part]) - set(want[part]) <= ADDED_SINCE_PINNING, (run_id, part)
+            got = {part: {k: v for k, v in got[part].items() if k in want[part]}}
         assert got[part] == want[part], (run_id, want["kind"], part)
 
 

@@ -86,7 +86,8 @@ def simulate(fidelity, store_dir, force, fmt, no_progress, trajectory, every, **
     r = row.iloc[0]
     out = {k[len("result."):]: float(r[k]) for k in row.columns if k.startswith("result.")}
     out = {**{k: out.get(k, math.nan) for k in JSON_KEYS}, **out}
-    for k in ("steps", "overlap_corrections", "nblocks", "contact_nonconverged"):
+    for k in ("steps", "overlap_corrections", "nblocks", "contact_nonconverged", "contact_solves",
+              "contact_solves_nonconverged"):
         if k in out and math.isfinite(out[k]):
             out[k] = int(out[k])
     p = spec.params
@@ -106,5 +107,7 @@ def simulate(fidelity, store_dir, force, fmt, no_progress, trajectory, every, **
     click.echo(f"  contacts {out['contacts_mean']:.3f}, <m> {out.get('cluster_mean', math.nan):.3f}, min gap "
                f"{out['min_gap']:.3g}, overlap corrections {out['overlap_corrections']} (deepest "
                f"{out.get('max_overlap_depth', math.nan):.2g} of zeta)")
+    if out.get("contact_solves_nonconverged"):
+        click.echo(f"  contact solves not converged: {out['contact_solves_nonconverged']} of {out['contact_solves']}")
     click.echo(f"  {out['steps']} RK4 steps in {out['wall_s']:.2f} s ({out.get('ms_per_step', math.nan):.2f} ms/step, "
                f"{out.get('cpu_s', math.nan):.2f} CPU s)")

@@ -32,7 +32,7 @@ SERIES_COLUMNS = ("step", "strain", "eta", "n1", "n2", "contacts", "min_gap", "c
 class Counters:
     """What a run counts and times as it goes (kept across a resume)."""
 
-    contact_nonconverged: int = 0    # evaluations whose contact solve did not converge
+    contact_nonconverged: int = 0    # steps whose first evaluation's contact solve did not converge
     overlap_corrections: int = 0     # pairs pushed back to zeta
     max_overlap_depth: float = 0.0   # deepest of those, as a fraction of zeta
     substeps: int = 0                # extra steps taken by halving steps whose stages overlapped
@@ -41,6 +41,16 @@ class Counters:
     solver_iterations: int = 0       # GMRES iterations of the iterative path, summed
     solver_solves: int = 0           # its solves
     solver_iters_max: int = 0        # the most iterations one solve took
+    # every evaluation (all RK4 stages, halved steps too) with at least one candidate contact, and
+    # those whose contact solve did not converge; -1: unknown (resumed from a checkpoint written
+    # before they were counted: UNCOUNTED)
+    contact_solves: int = 0
+    contact_solves_nonconverged: int = 0
+
+
+#: Counters a checkpoint may lack because they were added after it was written: read as -1
+#: (unknown), so that such a run resumes and reports them as missing instead of starting over.
+UNCOUNTED = ("contact_solves", "contact_solves_nonconverged")
 
 
 @dataclass
@@ -105,8 +115,9 @@ def unpack(arrays, signature: str) -> Resume | None:
         if str(arrays["signature"]) != signature:
             return None
         # field types are the strings "int" / "float" (postponed annotations)
-        counters = Counters(**{f.name: (int if f.type == "int" else float)(arrays[f"counter_{f.name}"])
-                               for f in fields(Counters)})
+        counters = Counters(**{f.name: (int if f.type == "int" else float)(
+            arrays[f"counter_{f.name}"] if f.name not in UNCOUNTED or f"counter_{f.name}" in arrays else -1)
+            for f in fields(Counters)})
         return Resume(k=int(arrays["k"]),
                       state=State(np.array(arrays["pos"], dtype=float), float(arrays["gamma"]),
                                   float(arrays["time"])),

@@ -103,6 +103,7 @@ class Model:
             and settings.contact == "lagged"
         self.contact_start = None   # that ContactSolution (with carry only)
         self.solver_log = SolverCounts()
+        self.contact_log = ContactCounts()
         self.lagged = settings.contact == "lagged"
         self._h = settings.dt       # length of the (sub)step being taken (lagged contacts)
         self._base = None           # lagged: the candidate contacts at the start of that (sub)step
@@ -147,6 +148,7 @@ class Model:
                              iterations=s.iterations, lagged_gap=lagged_gap, start=self.contact_start)
         if self.carry:
             self.contact_start = sol
+        self.contact_log.add(sol)
         res = result(system, pos, self.box, sol.force, sol.dipole, parts=parts)
         if self.solver == "iterative" and s.far_field == "ewald":
             self.solver_log.add(system.log.iterations)
@@ -168,6 +170,20 @@ class SolverCounts:
         self.iterations += int(sum(iterations))
         self.solves += len(iterations)
         self.largest = max([self.largest, *iterations])
+
+
+@dataclass
+class ContactCounts:
+    """Contact solves of every evaluation that had a candidate contact, and those that did not
+    converge (``ContactSolution.sweeps < 0``); -1 for unknown (a resume from an older checkpoint)."""
+
+    solves: int = 0
+    nonconverged: int = 0
+
+    def add(self, sol) -> None:
+        if self.solves >= 0 and len(sol.contacts):
+            self.solves += 1
+            self.nonconverged += sol.sweeps < 0
 
 
 @dataclass
@@ -308,6 +324,7 @@ def run(model: Model, pos0: np.ndarray, steps: int, gamma0: float = 0.0, ctx: Ru
     model.warm = r.warm             # (and undo what that evaluation left for the next one)
     model.contact_start = r.contact_start
     model.solver_log = SolverCounts(cnt.solver_iterations, cnt.solver_solves, cnt.solver_iters_max)
+    model.contact_log = ContactCounts(cnt.contact_solves, cnt.contact_solves_nonconverged)
     wall0, cpu0 = cnt.wall_s, cnt.cpu_s
     angle = np.zeros(len(state.pos)) if ctx.trajectory is not None else None
     t0, c0 = time.perf_counter(), time.process_time()
@@ -376,6 +393,7 @@ def _count(cnt: Counters, model: Model, wall: float, cpu: float) -> None:
     cnt.wall_s, cnt.cpu_s = wall, cpu
     log = model.solver_log
     cnt.solver_iterations, cnt.solver_solves, cnt.solver_iters_max = log.iterations, log.solves, log.largest
+    cnt.contact_solves, cnt.contact_solves_nonconverged = model.contact_log.solves, model.contact_log.nonconverged
 
 
 def _summarise(cols, saved, cnt: Counters, s, steps: int, dt: float, box: float, k0: int, solver: str):
@@ -422,5 +440,8 @@ def _summarise(cols, saved, cnt: Counters, s, steps: int, dt: float, box: float,
         resumed_at_step=k0, iterative=float(solver == "iterative"),
         solver_iters_mean=c["solver_iterations"] / c["solver_solves"] if c["solver_solves"] else math.nan,
         solver_iters_max=float(c["solver_iters_max"]) if c["solver_solves"] else math.nan,
+        contact_solves=float(c["contact_solves"]) if c["contact_solves"] >= 0 else math.nan,
+        contact_solves_nonconverged=float(c["contact_solves_nonconverged"]) if c["contact_solves"] >= 0
+        else math.nan,
     )
     return summary, series, blocks

@@ -95,6 +95,37 @@ def test_a_run_on_the_iterative_path_follows_the_dense_run(c, nu, contact):
         assert rel(it.steps[key], dense.steps[key]) <= 1e-7, key
     assert np.abs(it.final - dense.final).max() <= 1e-7
     assert it.summary["contact_nonconverged"] == dense.summary["contact_nonconverged"] == 0
+    # every evaluation with a candidate contact is a counted solve: four RK4 stages per step
+    assert it.summary["contact_solves"] == dense.summary["contact_solves"] == 4 * 20
+    assert it.summary["contact_solves_nonconverged"] == 0
+
+
+def test_every_stage_s_contact_solve_that_does_not_converge_is_counted(monkeypatch):
+    """With one outer iteration allowed the splitting cannot converge: every evaluation with a
+    force-carrying contact fails, and the run counts all of them (all four RK4 stages), not only
+    the first evaluation of each step (contact_nonconverged)."""
+    from monostress.sd import contact
+    monkeypatch.setattr(contact, "MAX_OUTER", 1)
+    out = _run("iterative", 0.6, 10.0, "lagged", 10)
+    s = out.summary
+    assert s["contact_solves"] == 40
+    assert s["contact_nonconverged"] == 10
+    assert s["contact_solves_nonconverged"] == 40
+
+
+def test_a_checkpoint_from_before_the_solve_counts_resumes_and_reports_them_missing(tmp_path):
+    kw = dict(c=0.4, zeta=1e-2, nu=1.0, n=9, strain=0.7, seed=2, discard=0.0, block=0.35, solver="iterative")
+    ref = sim.simulate(**kw)
+    with pytest.raises(KeyboardInterrupt):
+        sim.simulate(**kw, ctx=RunContext(checkpoint=_DieAfterSave(tmp_path / "ck.npz"), checkpoint_every=0.5))
+    with np.load(tmp_path / "ck.npz") as z:
+        old = {k: z[k] for k in z.files if k not in ("counter_contact_solves", "counter_contact_solves_nonconverged")}
+    np.savez(tmp_path / "ck.npz", **old)
+    out = sim.simulate(**kw, ctx=RunContext(checkpoint=CheckpointFile(tmp_path / "ck.npz"), checkpoint_every=0.5))
+    assert out.summary["resumed_at_step"] == 50
+    assert np.array_equal(out.steps["eta"], ref.steps["eta"])
+    assert ref.summary["contact_solves"] > 0
+    assert math.isnan(out.summary["contact_solves"]) and math.isnan(out.summary["contact_solves_nonconverged"])
 
 
 def test_a_run_with_the_pairs_preconditioner_follows_the_dense_run_in_fewer_iterations():

@@ -1,0 +1,71 @@
+"""How the scalable contact solve converges along a run (docs/sd_scale_solve.md section 5):
+steps a run on from one of its checkpoints and reports, for every contact solve, the outer
+iterations of the splitting and, for those that did not converge, how (the local PGS, or the
+outer iteration stagnating) and the last relative changes between iterates.
+
+    python scripts/contact_convergence.py results/beyond/store/checkpoints/sd/60cf6f0f250df0a2d7154d7020c168e8.npz
+    python scripts/contact_convergence.py CHECKPOINT --steps 30 --max-outer 300
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from monostress.sd import contact, spec
+from monostress.sd import simulate as sim
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("checkpoint")
+    ap.add_argument("--steps", type=int, default=30)
+    ap.add_argument("--max-outer", type=int, default=contact.MAX_OUTER)
+    a = ap.parse_args()
+    with np.load(a.checkpoint) as z:
+        sig = json.loads(str(z["signature"]))
+        pos, gamma, strain = z["pos"].copy(), float(z["gamma"]), float(z["time"])
+    s = spec.SETTINGS.validate({k: v for k, v in sig.items() if k in spec.SETTINGS.names})
+    model = sim.Model(sig["n"], sig["c"], sig["zeta"], sig["nu"], s)
+    contact.MAX_OUTER = a.max_outer
+    solves, changes = [], []
+    mix, split = contact._anderson, contact._splitting
+
+    def anderson(hq, hg, q, g, *rest):
+        changes.append(float(np.max(np.abs(g - q)) / max(float(np.max(np.abs(g))), 1e-300)))
+        return mix(hq, hg, q, g, *rest)
+
+    def splitting(*args, **kw):
+        changes.clear()
+        q, outer = split(*args, **kw)
+        solves.append((outer, len(args[3]), list(changes)))
+        return q, outer
+
+    contact._anderson, contact._splitting = anderson, splitting
+    t0 = time.perf_counter()
+    with threadpool_limits(1):
+        out = sim.run(model, pos, a.steps, gamma0=gamma)
+    wall = time.perf_counter() - t0
+    outer = np.array([o for o, _, _ in solves])
+    failed = outer < 0
+    stalled = outer == -a.max_outer
+    print(f"N = {sig['n']}, c = {sig['c']}, zeta = {sig['zeta']}, nu = {sig['nu']}, {sig['contact']} contacts, "
+          f"from strain {strain:.3g}: {a.steps} steps in {wall:.0f} s, MAX_OUTER = {a.max_outer}")
+    print(f"contact solves {len(solves)}, not converged {int(failed.sum())} ({int(stalled.sum())} at MAX_OUTER, "
+          f"{int((failed & ~stalled).sum())} in the local PGS); first-stage count contact_nonconverged = "
+          f"{out.summary['contact_nonconverged']}; outer iterations of the converged: mean "
+          f"{np.abs(outer[~failed]).mean() if (~failed).any() else float('nan'):.1f}")
+    for o, p, ch in solves:
+        if o < 0:
+            tail = " ".join(f"{x:.1e}" for x in ch[-6:])
+            print(f"  not converged at outer {-o:3d}, {p} candidate contacts; last changes {tail}; "
+                  f"smallest {min(ch) if ch else float('nan'):.1e}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
