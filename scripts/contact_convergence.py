@@ -4,7 +4,7 @@ iterations of the splitting and, for those that did not converge, how (the local
 outer iteration stagnating) and the last relative changes between iterates.
 
     python scripts/contact_convergence.py results/beyond/store/checkpoints/sd/60cf6f0f250df0a2d7154d7020c168e8.npz
-    python scripts/contact_convergence.py CHECKPOINT --steps 30 --max-outer 300
+    python scripts/contact_convergence.py CHECKPOINT --steps 30 --max-outer 300 --max-sweeps 20000
 """
 
 from __future__ import annotations
@@ -25,6 +25,8 @@ def main() -> int:
     ap.add_argument("checkpoint")
     ap.add_argument("--steps", type=int, default=30)
     ap.add_argument("--max-outer", type=int, default=contact.MAX_OUTER)
+    ap.add_argument("--max-sweeps", type=int, default=None, help="PGS sweeps per local solve (default: "
+                                                                  "solve_contacts' 1000)")
     a = ap.parse_args()
     with np.load(a.checkpoint) as z:
         sig = json.loads(str(z["signature"]))
@@ -33,7 +35,7 @@ def main() -> int:
     model = sim.Model(sig["n"], sig["c"], sig["zeta"], sig["nu"], s)
     contact.MAX_OUTER = a.max_outer
     solves, changes = [], []
-    mix, split = contact._anderson, contact._splitting
+    mix, split, pgs = contact._anderson, contact._splitting, contact._pgs
 
     def anderson(hq, hg, q, g, *rest):
         changes.append(float(np.max(np.abs(g - q)) / max(float(np.max(np.abs(g))), 1e-300)))
@@ -45,7 +47,10 @@ def main() -> int:
         solves.append((outer, len(args[3]), list(changes)))
         return q, outer
 
-    contact._anderson, contact._splitting = anderson, splitting
+    def local(d, u0, b, nu, tangential, tol, max_sweeps, q):
+        return pgs(d, u0, b, nu, tangential, tol, a.max_sweeps or max_sweeps, q)
+
+    contact._anderson, contact._splitting, contact._pgs = anderson, splitting, local
     t0 = time.perf_counter()
     with threadpool_limits(1):
         out = sim.run(model, pos, a.steps, gamma0=gamma)
@@ -54,7 +59,8 @@ def main() -> int:
     failed = outer < 0
     stalled = outer == -a.max_outer
     print(f"N = {sig['n']}, c = {sig['c']}, zeta = {sig['zeta']}, nu = {sig['nu']}, {sig['contact']} contacts, "
-          f"from strain {strain:.3g}: {a.steps} steps in {wall:.0f} s, MAX_OUTER = {a.max_outer}")
+          f"from strain {strain:.3g}: {a.steps} steps in {wall:.0f} s, MAX_OUTER = {a.max_outer}, PGS sweeps "
+          f"{a.max_sweeps or 1000}")
     print(f"contact solves {len(solves)}, not converged {int(failed.sum())} ({int(stalled.sum())} at MAX_OUTER, "
           f"{int((failed & ~stalled).sum())} in the local PGS); first-stage count contact_nonconverged = "
           f"{out.summary['contact_nonconverged']}; outer iterations of the converged: mean "

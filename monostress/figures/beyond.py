@@ -77,6 +77,7 @@ import pandas as pd
 
 from ..atomic import atomic_path
 from ..errors import InputError
+from ..sd.spec import SETTINGS
 from ..stats import block_statistics, mean_error, n_blocks
 from ..study.analysis import POINT, pool_blocks, short_value
 from ..study.query import filter_runs
@@ -121,6 +122,11 @@ def select_runs(store: RunStore, *, where: Sequence[str] = (), sweep: str | None
     """The selected ok sd runs with a ``_variant`` column (module docstring)."""
     runs = filter_runs(store, KIND, where=where, sweep=sweep, model_version=model_version,
                        hint=hint or HINTS["parts"]).reset_index(drop=True)
+    # a setting not recorded at its default (Param.recorded_at_default) is missing there: its default
+    for param in SETTINGS:
+        col = f"setting.{param.name}"
+        if not param.recorded_at_default and col in runs:
+            runs[col] = runs[col].astype(object).where(runs[col].notna(), param.default)
     compared = ["param.strain"] + [c for c in runs.columns if c.startswith("setting.")]
     varying: list[str] = []
     for _, g in runs.groupby([f"param.{k}" for k in POINT], sort=False, dropna=False):

@@ -281,3 +281,22 @@ def test_the_beyond_configs_load_with_their_grid_sizes_and_the_dense_pieces_are_
     assert set().union(*pieces) == ids["dense"] and sum(map(len, pieces)) == len(ids["dense"])
     assert {r.settings["contact"] for r in expand(load_config(root / "dense.toml"))} == {"lagged"}
     assert {r.params["c"] for r in expand(load_config(root / "dense.toml"))} == {0.6, 0.65, 0.7, 0.72, 0.74}
+
+
+def test_a_setting_missing_at_its_default_is_its_default_in_the_variants(tmp_path):
+    """``start`` is not recorded at its default (``lattice``): runs stored without it and runs
+    with ``start = "disordered"`` at the same point are the variants start=lattice and
+    start=disordered, and a point with lattice runs only joins the lattice series."""
+    from monostress.figures.beyond import select_runs
+    st = RunStore(tmp_path / "start")
+    write_run(st, c=0.7, n=400, blocks={"eta": spread(9.9)})
+    write_run(st, c=0.7, n=400, settings={"start": "disordered"}, blocks={"eta": spread(10.5)})
+    write_run(st, c=0.74, n=400, blocks={"eta": spread(10.9)})
+    runs = select_runs(st)
+    assert "setting.start" in runs and runs["setting.start"].notna().all()
+    assert sorted(runs["_variant"]) == ["start=disordered", "start=lattice", "start=lattice"]
+    r = invoke("figure", "dense", "--store", st.root, "--out", tmp_path / "out")
+    assert r.exit_code == 0, r.output
+    d = pd.read_csv(tmp_path / "out" / "dense.csv", keep_default_na=False, na_values=[""])
+    eta = d[d["quantity"] == "eta"] if "quantity" in d else d
+    assert set(eta["variant"]) == {"start=lattice", "start=disordered"}
