@@ -281,11 +281,17 @@ def _local(rn, rt, ann, ant, att, nu):
 
 
 @numba.njit(cache=True)
-def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q):
+def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0):
     """Block projected Gauss-Seidel for the contact complementarity problem (module docstring).
     d (m, m), m = p or 2p; u0 (m); b (p) the speculative slack (gap - zeta)/dt; nu (p) the
     friction coefficient of each contact; q (m) in/out (initial guess, solution [lambda; -t]).
-    Returns the sweeps used (negative: not converged)."""
+    ``relax`` < 1 (friction only): each contact moves only that fraction of the way from its
+    forces to its local solution (a convex combination of two points of its friction cone, so
+    it stays inside), and the test of convergence is on the undamped change, i.e. on the
+    distance from the local solutions (docs/sd.md section 4). Returns the sweeps used
+    (negative: not converged)."""
+    damped = tangential and relax != 1.0
+    gap_to_local = 0.0
     p = b.shape[0]
     m = q.shape[0]
     u = u0 + d @ q
@@ -306,6 +312,10 @@ def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q):
                     lam = -(rn + b[c]) / d[c, c]
                 else:
                     lam, qt = _local(rn + b[c], rt, d[c, c], d[c, p + c], d[p + c, p + c], nu[c])
+            if damped:
+                gap_to_local = max(abs(lam - lam_old), abs(qt - q[p + c]))
+                lam = lam_old + relax * (lam - lam_old)
+                qt = q[p + c] + relax * (qt - q[p + c])
             dl = lam - lam_old
             if dl != 0.0:
                 for k in range(m):
@@ -321,6 +331,8 @@ def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q):
                     q[p + c] = qt
                 change = max(change, abs(dt_))
                 scale = max(scale, abs(qt))
+            if damped:
+                change = max(change, gap_to_local)
         if change <= tol * max(scale, 1e-300):
             return sweep
     return -max_sweeps
@@ -356,12 +368,14 @@ class ContactSolution:
 
 def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *, dt: float = 0.01,
                    iterations: int = 3, tol: float = 1e-10, max_sweeps: int = 1000,
-                   lagged_gap: np.ndarray | None = None, start: ContactSolution | None = None) -> ContactSolution:
+                   lagged_gap: np.ndarray | None = None, start: ContactSolution | None = None,
+                   relax: float = 1.0) -> ContactSolution:
     """Contact forces for the candidate contacts ``ct`` given the factorised SD ``system``
     (:class:`.solve.System`) at the same configuration. ``lagged``: ``lagged_gap`` (:func:`lag`)
     gives the step-start gaps and ``dt`` the length of the (sub)step. ``start``: the previous
     evaluation's solution, where the scalable splitting with friction starts from
-    (:func:`_splitting`, ``q0``); no effect elsewhere."""
+    (:func:`_splitting`, ``q0``); no effect elsewhere. ``relax``: the under-relaxation of the
+    projected Gauss-Seidel with friction (:func:`_pgs`; setting ``friction_relaxation``)."""
     nsph = system.n
     gd = system.shear_rate
     tangential = nu > 0.0
@@ -383,12 +397,12 @@ def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *,
             nus[gap > zeta * (1.0 + TOUCH_FRICTION)] = 0.0    # not touching yet: no friction
         if scalable:
             q0 = carried_forces(ct, start, tangential) if tangential else None
-            q, sweeps = _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0)
+            q, sweeps = _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0, relax)
         else:
             d = jm @ system.response(jm.T)
             d = 0.5 * (d + d.T)
             q = np.zeros(jm.shape[0])
-            sweeps = _pgs(d, rel0, b, nus, tangential, tol, max_sweeps, q)
+            sweeps = _pgs(d, rel0, b, nus, tangential, tol, max_sweeps, q, relax)
         lam = q[:p].copy()
         t = -q[p:].copy() if tangential else None
     else:
@@ -417,7 +431,7 @@ def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *,
 MAX_OUTER = 60
 
 
-def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0=None):
+def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0=None, relax=1.0):
     """The complementarity problem of the ``exact`` and ``lagged`` methods on a scalable system
     (``near_response``: the sparse near-field response K0 f; ``velocities``: the full solve)
     without the response matrix D = J K J^T (docs/sd_scale_solve.md section 5).
@@ -470,7 +484,7 @@ def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0=
             return q, 0
         act = np.flatnonzero(inset)
         qa = q[rows].copy()
-        if _pgs(d0, u[rows] - d0 @ qa, b[act], nus[act], tangential, tol, max_sweeps, qa) < 0:
+        if _pgs(d0, u[rows] - d0 @ qa, b[act], nus[act], tangential, tol, max_sweeps, qa, relax) < 0:
             return q, -outer
         g = np.zeros(m)
         g[rows] = qa

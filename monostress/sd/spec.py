@@ -88,6 +88,9 @@ SETTINGS = Schema("SDSettings", (
           recorded_at_default=False,
           help="far field in the iterative path's preconditioner: self (the periodic self blocks) | pairs "
                "(also the pairwise-additive far-field resistance of pairs closer than 2.6a: fewer iterations)"),
+    Param("friction_relaxation", float, 0.05, 1.0, default=1.0, in_id_at_default=False, recorded_at_default=False,
+          help="under-relaxation of the contact solve's projected Gauss-Seidel with friction (exact, lagged): "
+               "1 is plain Gauss-Seidel; 0.5 halves the solves that do not converge in dense frictional cells"),
     Param("start", str, default="lattice", choices=START_METHODS, in_id_at_default=False,
           recorded_at_default=False,
           help="random start: lattice (random sites of a square lattice; keeps square order above c = 0.7) | "
@@ -253,6 +256,9 @@ def inert(params: Mapping[str, Any], settings: Mapping[str, Any]) -> list[tuple[
     if solver_used(params["n"], settings) == "dense" or settings["far_field"] == "none":
         out.append(("solver_tol", "has no effect with the dense solver or far_field = 'none' (exact solves)"))
         out.append(("preconditioner", "has no effect with the dense solver or far_field = 'none' (no iteration)"))
+    if params["nu"] == 0.0 or settings["contact"] not in COMPLEMENTARITY:
+        out.append(("friction_relaxation", "has no effect without friction or a complementarity solve "
+                                           "(contact = 'exact' or 'lagged' with nu > 0)"))
     if settings["contact"] != "iterated":
         out.append(("iterations", f"has no effect with contact = {settings['contact']!r} (only 'iterated' "
                                   f"iterates)"))

@@ -167,17 +167,48 @@ def test_pgs_friction_satisfies_the_contact_laws(nu):
     b = np.zeros(p)
     q = np.zeros(2 * p)
     assert ct._pgs(d, u0, b, np.full(p, nu), True, 1e-13, 100000, q) > 0
+    _assert_contact_laws(d, u0, b, nu, q)
+    damped = np.zeros(2 * p)              # under-relaxed: the same solution
+    assert ct._pgs(d, u0, b, np.full(p, nu), True, 1e-13, 100000, damped, 0.5) > 0
+    np.testing.assert_allclose(damped, q, rtol=0, atol=1e-10 * np.abs(q).max())
+
+
+def _assert_contact_laws(d, u0, b, nu, q, tol=1e-9):
+    p = len(b)
     lam, t = q[:p], -q[p:]
     rel = u0 + d @ q
     w, sig = rel[:p] + b, rel[p:]
-    assert np.all(lam >= 0) and np.all(w >= -1e-9) and np.all(np.abs(lam * w) < 1e-9)
+    assert np.all(lam >= 0) and np.all(w >= -tol) and np.all(np.abs(lam * w) < tol)
     for k in range(p):
         if lam[k] == 0:
             assert t[k] == 0
-        elif abs(sig[k]) < 1e-9:
+        elif abs(sig[k]) < tol:
             assert abs(t[k]) <= nu * lam[k] * (1 + 1e-9)
         else:
             assert abs(t[k]) == pytest.approx(nu * lam[k], rel=1e-9) and t[k] * sig[k] > 0
+
+
+def test_under_relaxed_pgs_converges_where_plain_gauss_seidel_cycles():
+    """The strongly coupled D of test_pgs_reports_nonconvergence at nu = 10: plain projected
+    Gauss-Seidel cycles for 20000 sweeps, with relax = 0.7 (setting friction_relaxation) it
+    converges in tens of sweeps to forces that satisfy the contact laws. (At nu = inf it does
+    not help: there the local problems fall back to frictionless contacts.)"""
+    rng = np.random.default_rng(7)
+    p = 5
+    a = rng.normal(size=(2 * p, 2 * p))
+    d = 0.1 * a @ a.T + np.eye(2 * p)
+    u0 = rng.normal(size=2 * p)
+    u0[:p] = -np.abs(u0[:p])
+    nus = np.full(p, 10.0)
+    assert ct._pgs(d, u0, np.zeros(p), nus, True, 1e-13, 20000, np.zeros(2 * p)) == -20000
+    q = np.zeros(2 * p)
+    assert 0 < ct._pgs(d, u0, np.zeros(p), nus, True, 1e-13, 20000, q, 0.7) < 200
+    _assert_contact_laws(d, u0, np.zeros(p), 10.0, q, tol=1e-8)
+    plain = np.zeros(2 * p)                 # relax = 1 is plain Gauss-Seidel, bit for bit
+    ct._pgs(d, u0, np.zeros(p), nus, True, 1e-13, 300, plain)
+    again = np.zeros(2 * p)
+    ct._pgs(d, u0, np.zeros(p), nus, True, 1e-13, 300, again, 1.0)
+    assert np.array_equal(plain, again)
 
 
 def test_contact_dipole_is_compressive():

@@ -317,3 +317,24 @@ def test_checkpoints_written_before_a_later_setting_keep_their_signature():
     s2 = spec.SETTINGS.validate({**settings, "preconditioner": "pairs", "start": "disordered"})
     signed = json.loads(sim.checkpoint_signature(p, s2, sim.Model(p.n, p.c, p.zeta, p.nu, s2)))
     assert signed["preconditioner"] == "pairs" and signed["start"] == "disordered"
+
+
+@pytest.mark.parametrize("solver", ["dense", "iterative"])
+def test_under_relaxed_friction_gives_the_same_run(solver):
+    """friction_relaxation changes how the contact solve converges, not its solution: the same
+    frictional run (N = 25 with touching pairs, nu = 10) with relax 0.5 follows the plain one."""
+    plain = _run(solver, 0.6, 10.0, "lagged", 20)
+    damped = _run(solver, 0.6, 10.0, "lagged", 20, friction_relaxation=0.5)
+    assert plain.summary["contact_solves"] == damped.summary["contact_solves"] == 80
+    assert damped.summary["contact_solves_nonconverged"] == plain.summary["contact_solves_nonconverged"] == 0
+    assert plain.steps["sticking"].max() >= 1          # friction does act
+    for key in ("eta", "n1"):
+        assert rel(damped.steps[key], plain.steps[key]) <= 1e-7, key
+    assert np.abs(damped.final - plain.final).max() <= 1e-7
+
+
+def test_friction_relaxation_is_refused_without_friction():
+    settings = '[settings]\ndiscard = 0\nblock = 0.5\ncontact = "lagged"\nfriction_relaxation = 0.5\n'
+    with pytest.raises(InputError, match="friction_relaxation"):
+        _config(BASE + settings)                                    # nu = 0
+    assert len(_ids(BASE.replace("nu = 0.0", "nu = 10.0") + settings)) == 1
