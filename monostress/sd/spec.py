@@ -90,7 +90,7 @@ SETTINGS = Schema("SDSettings", (
                "(also the pairwise-additive far-field resistance of pairs closer than 2.6a: fewer iterations)"),
     Param("friction_relaxation", float, 0.05, 1.0, default=1.0, in_id_at_default=False, recorded_at_default=False,
           help="under-relaxation of the contact solve's projected Gauss-Seidel with friction (exact, lagged): "
-               "1 is plain Gauss-Seidel; 0.5 halves the solves that do not converge in dense frictional cells"),
+               "1 is plain Gauss-Seidel; 0.7 halved the solves that did not converge in a dense frictional cell"),
     Param("start", str, default="lattice", choices=START_METHODS, in_id_at_default=False,
           recorded_at_default=False,
           help="random start: lattice (random sites of a square lattice; keeps square order above c = 0.7) | "
