@@ -23,11 +23,10 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_
     os.environ[_v] = "1"
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_sparse import GAMMA, ZETA, configuration  # noqa: E402
+from bench_sparse import GAMMA, ZETA, configuration, count_far_field_products  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
 from monostress.sd import simulate as sim  # noqa: E402
-from monostress.sd import solve_iterative as si  # noqa: E402
 from monostress.sd import spec  # noqa: E402
 
 
@@ -45,14 +44,7 @@ def main() -> int:
     s = spec.SETTINGS.validate({"solver": "iterative", "contact": a.contact, "solver_tol": a.solver_tol,
                                 "discard": 0.0, "block": 0.005 * a.steps, **far})
     pos, _ = configuration(a.n, a.c)
-    products = [0]
-    shipped = si.IterativeSystem._matvec
-
-    def matvec(self, xs):
-        products[0] += 1
-        return shipped(self, xs)
-
-    si.IterativeSystem._matvec = matvec
+    products = count_far_field_products()
     print(f"N = {a.n}, c = {a.c:g}, nu = {a.nu:g}, {a.steps} steps, contact {a.contact}, solver_tol "
           f"{a.solver_tol:g}, far field {a.far_field}; load average {os.getloadavg()[0]:.2f}")
     for mode in ("cold", "carried"):

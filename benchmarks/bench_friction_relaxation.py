@@ -16,7 +16,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import time
+from pathlib import Path
 
 for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ[_v] = "1"
@@ -25,8 +27,10 @@ import numpy as np  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
 from monostress.sd import simulate as sim  # noqa: E402
-from monostress.sd import solve_iterative as si  # noqa: E402
 from monostress.sd import spec  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_sparse import count_far_field_products  # noqa: E402
 
 
 def main() -> int:
@@ -40,14 +44,7 @@ def main() -> int:
         sig = json.loads(str(z["signature"]))
         pos, gamma, strain = z["pos"].copy(), float(z["gamma"]), float(z["time"])
     base = {k: v for k, v in sig.items() if k in spec.SETTINGS.names and k != "friction_relaxation"}
-    products = [0]
-    shipped = si.IterativeSystem._matvec
-
-    def matvec(self, xs):
-        products[0] += 1
-        return shipped(self, xs)
-
-    si.IterativeSystem._matvec = matvec
+    products = count_far_field_products()
     relaxations = [float(r) for r in a.relax.split(",")]
     print(f"N = {sig['n']}, c = {sig['c']}, zeta = {sig['zeta']}, nu = {sig['nu']}, {sig['contact']} contacts, "
           f"from strain {strain:.3g}, {a.steps} steps; load average {os.getloadavg()[0]:.2f}")

@@ -42,6 +42,21 @@ GAMMA = 0.3
 ZETA = 1e-3
 
 
+def count_far_field_products() -> list[int]:
+    """Count every far-field product of the iterative path from now on (``IterativeSystem._matvec``
+    wrapped): a one-element list the caller reads and resets."""
+    from monostress.sd import solve_iterative as si
+    products = [0]
+    shipped = si.IterativeSystem._matvec
+
+    def matvec(self, xs):
+        products[0] += 1
+        return shipped(self, xs)
+
+    si.IterativeSystem._matvec = matvec
+    return products
+
+
 def configuration(n, c, seed=1):
     from monostress.sd import contact as ct
     from monostress.sd.cell import random_configuration

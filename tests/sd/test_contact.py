@@ -193,12 +193,8 @@ def test_under_relaxed_pgs_converges_where_plain_gauss_seidel_cycles():
     Gauss-Seidel cycles for 20000 sweeps, with relax = 0.7 (setting friction_relaxation) it
     converges in tens of sweeps to forces that satisfy the contact laws. (At nu = inf it does
     not help: there the local problems fall back to frictionless contacts.)"""
-    rng = np.random.default_rng(7)
     p = 5
-    a = rng.normal(size=(2 * p, 2 * p))
-    d = 0.1 * a @ a.T + np.eye(2 * p)
-    u0 = rng.normal(size=2 * p)
-    u0[:p] = -np.abs(u0[:p])
+    d, u0 = _coupled_problem(p)
     nus = np.full(p, 10.0)
     assert ct._pgs(d, u0, np.zeros(p), nus, True, 1e-13, 20000, np.zeros(2 * p)) == -20000
     q = np.zeros(2 * p)
@@ -236,13 +232,18 @@ def test_push_apart_restores_the_contact_gap_across_the_lees_edwards_boundary():
     assert abs(shift[0, 0] * r[1] - shift[0, 1] * r[0]) < 1e-14               # along the line of centres
 
 
-def test_pgs_reports_nonconvergence():
+def _coupled_problem(p=5):
+    """A contact problem with strong normal-tangential coupling (0.1 a a^T): D, u0 (approaching)."""
     rng = np.random.default_rng(7)
-    p = 5
     a = rng.normal(size=(2 * p, 2 * p))
-    d = 0.1 * a @ a.T + np.eye(2 * p)
     u0 = rng.normal(size=2 * p)
     u0[:p] = -np.abs(u0[:p])
+    return 0.1 * a @ a.T + np.eye(2 * p), u0
+
+
+def test_pgs_reports_nonconvergence():
+    p = 5
+    d, u0 = _coupled_problem(p)
     q = np.zeros(2 * p)
     assert ct._pgs(d, u0, np.zeros(p), np.full(p, math.inf), True, 1e-13, 2000, q) == -2000
 
