@@ -43,6 +43,8 @@ for z in 1e-3 1e-2; do for nu in 0.5 10; do for s in 1 2; do for p in a b c; do
     SWEEPS="$SWEEPS dense_z${z}_nu${nu}_s${s}_$p:100"; done; done; done; done
 # c = 0.70 and 0.74 again from the disordered start (does the dense monolayer remember the lattice?)
 SWEEPS="$SWEEPS dense_start:100"
+# the nu = 10 runs of dense_z1e-3_nu10_s1_a with under-relaxed contact solves (do failed solves bias eta?)
+SWEEPS="$SWEEPS dense_relax:100"
 
 if [ "$FIGURES_ONLY" = 0 ]; then
     "$MS" sweep configs/tradeoff_dense.toml --store results/tradeoff_dense -j "$JOBS" \
