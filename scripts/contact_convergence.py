@@ -3,8 +3,11 @@ steps a run on from one of its checkpoints and reports, for every contact solve,
 iterations of the splitting and, for those that did not converge, how (the local PGS, or the
 outer iteration stagnating) and the last relative changes between iterates.
 
-    python scripts/contact_convergence.py results/beyond/store/checkpoints/sd/60cf6f0f250df0a2d7154d7020c168e8.npz
-    python scripts/contact_convergence.py CHECKPOINT --steps 30 --max-outer 300 --max-sweeps 20000
+    git show c558a1e:results/beyond/store/checkpoints/sd/60cf6f0f250df0a2d7154d7020c168e8.npz > ck.npz
+    python scripts/contact_convergence.py ck.npz [--steps 30] [--max-outer 300] [--max-sweeps 20000]
+
+(that checkpoint: N = 400, c = 0.65, zeta = 1e-3, nu = 10 at strain 3; any run's checkpoint works,
+and a run's friction_relaxation comes with its signature).
 """
 
 from __future__ import annotations
@@ -47,8 +50,8 @@ def main() -> int:
         solves.append((outer, len(args[3]), list(changes)))
         return q, outer
 
-    def local(d, u0, b, nu, tangential, tol, max_sweeps, q):
-        return pgs(d, u0, b, nu, tangential, tol, a.max_sweeps or max_sweeps, q)
+    def local(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0):
+        return pgs(d, u0, b, nu, tangential, tol, a.max_sweeps or max_sweeps, q, relax)
 
     contact._anderson, contact._splitting, contact._pgs = anderson, splitting, local
     t0 = time.perf_counter()
