@@ -31,6 +31,10 @@ from math import comb
 import numba
 import numpy as np
 
+from .. import _kernel_cache
+
+_kernel_cache.install()   # compiled kernels are reused only while every kernel module is unchanged
+
 #: The eleven families, in the order of the shipped data file.
 FAMILIES = ("XA", "YA", "YB", "XC", "YC", "XG", "YG", "YH", "XM", "YM", "ZM")
 

@@ -25,9 +25,12 @@ from importlib import resources
 import numba
 import numpy as np
 
+from .. import _kernel_cache
 from ..cache import DiskCache, default_cache, default_cache_key
 from .functions import ALL_OUTPUTS, evaluate, far_series
 from .series import DATA_FILE
+
+_kernel_cache.install()   # compiled kernels are reused only while every kernel module is unchanged
 
 TABLE_VERSION = 1
 #: Scalars with a 1/xi pole at contact: tabulated as xi * X.

@@ -43,7 +43,10 @@ import math
 import numba
 import numpy as np
 
+from .. import _kernel_cache
 from .lattice import image_row, image_window
+
+_kernel_cache.install()   # compiled kernels are reused only while every kernel module is unchanged
 
 NDERIV = 27
 SQRT_PI = math.sqrt(math.pi)

@@ -30,7 +30,10 @@ import math
 import numba
 import numpy as np
 
+from .. import _kernel_cache
 from ._ewald_kernels import NDERIV, block_from_derivs
+
+_kernel_cache.install()   # compiled kernels are reused only while every kernel module is unchanged
 
 SQRT2 = math.sqrt(2.0)
 SQRT6 = math.sqrt(6.0)

@@ -16,9 +16,12 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from .. import _kernel_cache
 from ..errors import InputError
 from .lattice import minimum_image, reduce_strain, wrap
 from .spec import PARAMS, START_METHODS, lattice_start_gap
+
+_kernel_cache.install()   # compiled kernels are reused only while every kernel module is unchanged
 
 
 def box_side(n: int, c: float) -> float:

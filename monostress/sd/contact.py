@@ -59,8 +59,11 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from .. import _kernel_cache
 from .nearfield import find_pairs
 from .spec import COMPLEMENTARITY, CONTACT_METHODS, CONTACT_TOL_PER_SOLVER_TOL  # noqa: F401  (declared with the settings; re-exported)
+
+_kernel_cache.install()   # compiled kernels are reused only while every kernel module is unchanged
 
 #: Relative tolerance of "touching" for the paper's methods: gap <= zeta (1 + TOUCH).
 TOUCH = 1e-6
@@ -459,6 +462,7 @@ def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0=
     tol = max(tol, CONTACT_TOL_PER_SOLVER_TOL * getattr(system, "solver_tol", 0.0))   # q is only as good as the solves
     inset = np.zeros(p, dtype=bool)
     d0 = rows = None
+    solved = {}             # row of jm -> its column of K0 J^T, kept while the set grows
     hist_q, hist_g = [], []
     build = q0 is not None and bool(np.any(q0[:p] > 0.0))
     if build:
@@ -477,7 +481,7 @@ def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0=
             act = np.flatnonzero(inset)
             rows = np.concatenate([act, p + act]) if tangential else act
             ja = jm[rows]
-            d0 = ja @ system.near_response(ja.T.toarray())
+            d0 = ja @ _near_columns(system, jm, rows, solved)
             d0 = 0.5 * (d0 + d0.T)
             hist_q, hist_g = [], []           # another map: start the mixing afresh
         if rows is None:            # nothing approaches: no contact force at all
@@ -494,6 +498,23 @@ def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0=
         v = system.velocities(generalised_force(jm, q[:p], -q[p:] if tangential else None))
         u = jm @ v + u_inf
     return q, -MAX_OUTER
+
+
+def _near_columns(system, jm, rows, solved):
+    """K0 J_rows^T (3N, len(rows)): the near-field response to unit forces on the given rows of
+    the Jacobian, solving only the rows not in ``solved`` (row -> column; updated). Each column
+    has the bits it would have in one multi-column solve of all the rows (the sweep of
+    :meth:`.sparse.SparseFactor.solve_columns` treats columns independently), so a growing
+    active set costs only its new columns and changes no number. Two rows or fewer take the
+    single-column solves of ``near_response``, exactly as without the cache."""
+    if len(rows) <= 2 or not hasattr(system, "near_response_columns"):
+        return system.near_response(jm[rows].T.toarray())
+    new = [r for r in rows.tolist() if r not in solved]
+    if new:
+        cols = system.near_response_columns(jm[new].T.toarray())
+        for r, col in zip(new, cols.T):
+            solved[r] = col
+    return np.stack([solved[r] for r in rows.tolist()], axis=1)
 
 
 #: Iterates mixed by the Anderson acceleration of :func:`_splitting`.

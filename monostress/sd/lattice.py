@@ -69,6 +69,10 @@ import math
 import numba
 import numpy as np
 
+from .. import _kernel_cache
+
+_kernel_cache.install()   # compiled kernels are reused only while every kernel module is unchanged
+
 
 # ============================================================================================
 # Python (numpy)

@@ -49,6 +49,7 @@ import math
 import numba
 import numpy as np
 
+from .. import _kernel_cache
 from ..errors import InputError, OverlapError
 from ..hydro import get_table, two_sphere
 from ..hydro.functions import RESISTANCE
@@ -56,6 +57,8 @@ from ..hydro.table import eval_point
 from .farfield import EPS, SELF_MOBILITY, STRESSLET_BASIS, free_pair_block
 from .lattice import image_row, image_window, reduce_strain
 from .spec import DEFAULT_CUTOFF  # the setting lub_cutoff's default (docs/sd_nearfield.md sections 3, 6)
+
+_kernel_cache.install()   # compiled kernels are reused only while every kernel module is unchanged
 
 PI = math.pi
 SQ2 = math.sqrt(2.0)

@@ -482,6 +482,12 @@ class IterativeSystem:
             return self._lub.response(f)
         return self.pc.s0.solve(np.asarray(f, dtype=float))
 
+    def near_response_columns(self, f) -> np.ndarray:
+        """:meth:`near_response` of f (3N, q) by :meth:`.sparse.SparseFactor.solve_columns`."""
+        if self._lub is not None:
+            return self._lub.near_response_columns(f)
+        return self.pc.s0.solve_columns(f)
+
     def velocities(self, f=None) -> np.ndarray:
         """Disturbance velocities v of the balance with generalised force f (the shear solve if
         f is None or zero; otherwise one solve, warm-started from the shear solution)."""

@@ -34,8 +34,11 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
+from .. import _kernel_cache
 from ..errors import InputError
 from .nearfield import DEFAULT_CUTOFF, SELF_RESISTANCE, _layout_blocks, _layout_particles, find_pairs, lubrication
+
+_kernel_cache.install()   # compiled kernels are reused only while every kernel module is unchanged
 
 LAYOUTS = ("blocks", "particles")
 
@@ -107,7 +110,10 @@ class NearField:
 @numba.njit(cache=True)
 def _lu_solve(lp, li, lx, up, ui, ux, perm_r, perm_c, b, out):
     """out = A^-1 b for the SuperLU factors Pr A Pc = L U (CSC L with unit diagonal, CSC U; row
-    indices in any order), b and out (m, q) row-major: every column in one sweep of the factors."""
+    indices in any order), b and out (m, q) row-major: every column in one sweep of the factors.
+    (Skipping the zeros of sparse right-hand sides in the forward sweep does not pay: the
+    contact Jacobian's columns fill 74 % of z there at N = 400, c = 0.65, and the gathered loop
+    was 1.4 x slower.)"""
     m, q = b.shape
     z = np.empty((m, q))
     for i in range(m):
@@ -165,15 +171,25 @@ class SparseFactor:
             return np.zeros_like(b)
         if b.ndim == 1:
             return self.lu.solve(b)
-        out = np.empty(b.shape)
         if b.shape[1] <= 2:
+            out = np.empty(b.shape)
             for q in range(b.shape[1]):
                 out[:, q] = self.lu.solve(np.ascontiguousarray(b[:, q]))
             return out
         # several right-hand sides: SuperLU's own multi-column solve is ~100 x slower per column
         # than one; the numba triangular solves of the same factors sweep all columns at once
-        _lu_solve(self._lp, self._li, self._lx, self._up, self._ui, self._ux, self.lu.perm_r, self.lu.perm_c,
-                  np.ascontiguousarray(b), out)
+        return self.solve_columns(b)
+
+    def solve_columns(self, b) -> np.ndarray:
+        """A^-1 b for b (m, q), q >= 1, always by the numba sweep of :meth:`solve`'s several
+        right-hand sides. Each column's arithmetic is independent of the others', so a column
+        solved here alone has the same bits as in any batch (test): what lets the contact
+        solve add columns to its near-field response without solving the old ones again."""
+        b = np.ascontiguousarray(b, dtype=float)
+        out = np.empty(b.shape)
+        if b.size:
+            _lu_solve(self._lp, self._li, self._lx, self._up, self._ui, self._ux, self.lu.perm_r, self.lu.perm_c,
+                      b, out)
         return out
 
 
@@ -229,6 +245,10 @@ class LubricationSystem:
 
     #: the scalable contact solve's near-field response (:func:`.contact._splitting`) is exact here
     near_response = response
+
+    def near_response_columns(self, f) -> np.ndarray:
+        """:meth:`near_response` of f (3N, q) by :meth:`SparseFactor.solve_columns`."""
+        return self._fu.solve_columns(f)
 
     def velocities(self, f=None) -> np.ndarray:
         return self.v_shear if f is None else self.v_shear + self.response(f)

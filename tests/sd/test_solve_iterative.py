@@ -281,6 +281,34 @@ def test_the_splitting_started_from_the_previous_forces_finds_the_same_solution(
     assert not np.array_equal(warm.lam, cold.lam)       # it did start elsewhere
 
 
+@pytest.mark.parametrize("far_field", ["ewald", "none"])
+def test_a_growing_active_set_solves_only_its_new_columns_with_the_same_bits(far_field):
+    """The splitting's near-field response K0 J^T (contact._near_columns) keeps the columns it
+    has solved: each equals, bit for bit, its column in one multi-column solve of the whole set
+    (the numba sweep treats columns independently), and a grown set solves only the new rows."""
+    gamma = 0.3
+    pos, box = scene(100, 0.6, gamma)
+    it = si.IterativeSystem(pos, box, gamma, solver_tol=1e-6, far_field=far_field)
+    jm = ct.jacobian(ct.candidates_among(it.pairs, 0.2), 100, True, sparse=True)
+    rows = np.sort(np.random.default_rng(5).choice(jm.shape[0], 40, replace=False))
+    solved, counted = {}, []
+    columns = it.near_response_columns
+
+    def counting(f):
+        counted.append(f.shape[1])
+        return columns(f)
+
+    it.near_response_columns = counting
+    first = rows[::3]
+    assert np.array_equal(ct._near_columns(it, jm, first, solved), it.near_response(jm[first].T.toarray()))
+    grown = ct._near_columns(it, jm, rows, solved)
+    assert np.array_equal(grown, it.near_response(jm[rows].T.toarray()))
+    assert counted == [len(first), len(rows) - len(first)]
+    # two rows or fewer: the single-column solves, uncached, as near_response itself takes them
+    few = ct._near_columns(it, jm, rows[:2], {})
+    assert np.array_equal(few, it.near_response(jm[rows[:2]].T.toarray())) and len(counted) == 2
+
+
 @pytest.mark.parametrize("n,c", [(25, 0.6), (100, 0.74)])
 def test_the_pair_resistance_is_symmetric_definite_and_exact_for_one_pair(n, c):
     """R2 (the "pairs" preconditioner) is symmetric positive definite even where spheres have
