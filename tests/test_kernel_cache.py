@@ -26,8 +26,8 @@ def test_every_cached_kernel_uses_the_package_locator():
     for path in _kernel_cache.kernel_sources():
         mod = importlib.import_module(_module_name(path))
         for obj in vars(mod).values():
-            if isinstance(obj, Dispatcher) and obj.py_func.__module__ == mod.__name__ and obj._cache.__class__.__name__ \
-                    == "FunctionCache":
+            cached = type(getattr(obj, "_cache", None)).__name__ == "FunctionCache"
+            if isinstance(obj, Dispatcher) and obj.py_func.__module__ == mod.__name__ and cached:
                 locator = obj._cache._impl.locator
                 assert getattr(type(locator), "root", None) == _kernel_cache.PACKAGE, (mod.__name__, obj.__name__)
                 assert locator.get_source_stamp() == _kernel_cache.kernel_stamp()
