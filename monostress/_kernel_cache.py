@@ -11,12 +11,13 @@ N = 400 run) in a checkout with an old ``__pycache__`` and in a fresh one. Only 
 there, but a stale callee could as well carry a fixed bug.
 
 :func:`install` (called by ``monostress.sd`` and ``monostress.hydro`` before their kernels are
-defined) puts a locator in front of numba's own for files of this package: the same places
-(``__pycache__`` beside the source, else numba's user-wide directory), but with a source stamp
+defined) puts locators in front of numba's own for files of this package: the same places
+(``$NUMBA_CACHE_DIR`` if set, else ``__pycache__`` beside the source, else numba's user-wide
+directory), but with a source stamp
 that is the hash of *all* modules of the package that define jitted functions
 (:func:`kernel_stamp`). Any change to any kernel module recompiles every kernel once; nothing
-else changes. The locators are numba's ``InTreeCacheLocator`` and ``UserWideCacheLocator``
-with one method overridden; numba reads its locator list from ``CacheImpl._locator_classes``
+else changes. The locators are numba's ``UserProvidedCacheLocator``, ``InTreeCacheLocator`` and
+``UserWideCacheLocator`` with one method overridden; numba reads its locator list from ``CacheImpl._locator_classes``
 (a private attribute: if a numba version lacks it, :func:`install` warns, and the test of
 this module fails).
 """
@@ -79,7 +80,9 @@ def _locators(root: Path):
         Locator.root = root
         return Locator
 
-    return [make(caching.InTreeCacheLocator), make(caching.UserWideCacheLocator)]
+    # numba's order: $NUMBA_CACHE_DIR if set, else beside the source, else the user-wide directory
+    return [make(caching.UserProvidedCacheLocator), make(caching.InTreeCacheLocator),
+            make(caching.UserWideCacheLocator)]
 
 
 def install(root: Path = PACKAGE) -> bool:

@@ -18,9 +18,10 @@ kernel takes the skew coordinates wrapped into [0, 1)^2 (``u``).
   divided by the squared window transform on the half grid of a real FFT (``kernel_table``)
   and its product with the transformed grids (``kernel_apply``).
 
-Caching: numba's cache is keyed on this file only. ``real_pairs`` compiles in
-``_ewald_kernels.block_from_derivs``; after editing that kernel, delete this module's
-``__pycache__/_pme_kernels*.nbi`` / ``*.nbc`` (or touch this file).
+Caching: keyed on every kernel module (``monostress/_kernel_cache.py``), so an edit of
+``_ewald_kernels`` recompiles these kernels too. ``real_pairs`` compiles the Python source of
+``_ewald_kernels.block_from_derivs`` into itself (``inline="always"``, its own dispatcher here), so
+its code does not depend on whether another process cached that kernel first.
 """
 
 from __future__ import annotations
@@ -31,7 +32,8 @@ import numba
 import numpy as np
 
 from .. import _kernel_cache
-from ._ewald_kernels import NDERIV, block_from_derivs
+from ._ewald_kernels import NDERIV
+from ._ewald_kernels import block_from_derivs as _block_from_derivs_kernel
 
 _kernel_cache.install()   # compiled kernels are reused only while every kernel module is unchanged
 
@@ -72,6 +74,14 @@ def cell_sort(u, nc):
         order[fill[q]] = a
         fill[q] += 1
     return start, order
+
+
+#: ``_ewald_kernels.block_from_derivs`` compiled into this module's callers at numba's IR level (the
+#: same Python function): linked as the other module's separately compiled kernel, the code of a
+#: caller loaded from numba's cache differed from a fresh compile when that kernel had been cached
+#: by an earlier process (eta 7e-15 apart after one N = 400 step of a process whose cache a small run
+#: had filled first; tests/sd/test_farfield_fast.py, the cache-history test).
+block_from_derivs = numba.njit(cache=True, error_model="numpy", inline="always")(_block_from_derivs_kernel.py_func)
 
 
 # inline="always": compiled into its caller real_pairs at numba's IR level. As a separate function

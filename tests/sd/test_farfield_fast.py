@@ -245,6 +245,10 @@ from monostress.sd import _pme_kernels as pk
 if sys.argv[2] == "callee-first":
     pk.screened_derivs(1.3, 0.7, 0.4, np.zeros(27))
 from monostress.sd.cell import random_configuration
+if sys.argv[2] == "dense-first":      # _ewald_kernels.block_from_derivs compiled (and cached) first
+    from monostress.sd.farfield import grand_mobility
+    small = random_configuration(9, 0.4, seed=1, gap=0.02, sweeps=10)
+    grand_mobility(small.pos, small.L, 0.3, tol=1e-4)
 from monostress.sd.farfield_fast import MobilityOperator
 cfg = random_configuration(60, 0.6, seed=3, gap=0.02, sweeps=10)
 op = MobilityOperator(cfg.pos, cfg.L, 0.3, 1e-4)
@@ -254,20 +258,26 @@ np.save(sys.argv[1], op._blocks)
 
 def test_the_real_space_blocks_do_not_depend_on_numba_compile_or_cache_state(tmp_path):
     """Same inputs, same bits, whatever numba did before: the first process compiles the kernels
-    into an empty cache, the later ones load them, calling the callee first or not. (Before
-    screened_derivs was inlined, a process loading real_pairs from the cache gave blocks 1 ulp
-    away from a fresh compile.)"""
+    into an empty cache, the later ones load them, calling the callee first or not, or with a
+    cache a dense-path call filled first. (Before screened_derivs was inlined, a process loading
+    real_pairs from the cache gave blocks 1 ulp away from a fresh compile; before this module
+    took its own inlined block_from_derivs, so did one whose cache a small run had filled.)"""
     import os
     import subprocess
     import sys
 
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba"), "OMP_NUM_THREADS": "1",
-           "OPENBLAS_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
     script = tmp_path / "blocks.py"
     script.write_text(_BLOCKS)
     outs = []
-    for k, order in enumerate(["caller-first", "caller-first", "callee-first"]):
-        out = tmp_path / f"b{k}.npy"
-        subprocess.run([sys.executable, str(script), str(out), order], check=True, env=env, cwd=tmp_path)
-        outs.append(np.load(out))
+    # two cache histories: filled by the far-field operator itself, or first by a dense-path call
+    # that compiles _ewald_kernels.block_from_derivs on its own (as a small run before a large one)
+    for cache, orders in (("a", ["caller-first", "caller-first", "callee-first"]),
+                          ("b", ["dense-first", "caller-first"])):
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / cache), "OMP_NUM_THREADS": "1",
+               "OPENBLAS_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+        for order in orders:
+            out = tmp_path / f"b{len(outs)}.npy"
+            subprocess.run([sys.executable, str(script), str(out), order], check=True, env=env, cwd=tmp_path)
+            outs.append(np.load(out))
+    assert list((tmp_path / "a").rglob("*.nbi"))             # the caches are where NUMBA_CACHE_DIR says
     assert all(np.array_equal(outs[0], o) for o in outs[1:])
