@@ -341,144 +341,6 @@ def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0):
     return -max_sweeps
 
 
-@numba.njit(cache=True)
-def _local_box(rn, rt, ann, ant, att, g):
-    """One contact, the others fixed, with its friction bound g fixed (Tresca friction): the
-    minimiser of 1/2 x.A x + r.x over lambda >= 0, |q| <= g, x = (lambda, q), A = [[ann, ant],
-    [ant, att]] positive definite, r = (rn, rt). The minimiser of a strictly convex function on
-    a box is the minimiser over the affine hull of the face whose relative interior holds it;
-    so of the face minimisers (all free; lambda = 0; q = +-g; both), each moved into the box,
-    the one of least value is it. Its KKT conditions are the Coulomb conditions with the bound
-    g: w >= 0 _|_ lambda >= 0, sigma = 0 if |q| < g, sigma q <= 0 if |q| = g."""
-    best_l = 0.0
-    best_q = 0.0
-    best = math.inf
-    det = ann * att - ant * ant
-    bounded = not math.isinf(g)
-    for face in range(6):
-        if face == 0:                      # both free
-            lam = (-rn * att + rt * ant) / det
-            q = (rn * ant - rt * ann) / det
-        elif face == 1:                    # lambda = 0, q free
-            lam = 0.0
-            q = -rt / att
-        else:
-            if not bounded:
-                break
-            q = g if face % 2 == 0 else -g
-            lam = -(rn + ant * q) / ann if face < 4 else 0.0   # q at a bound; lambda free, or 0
-        lam = max(lam, 0.0)
-        if bounded:
-            q = min(max(q, -g), g)
-        val = 0.5 * (ann * lam * lam + 2.0 * ant * lam * q + att * q * q) + rn * lam + rt * q
-        if val < best:
-            best, best_l, best_q = val, lam, q
-    return best_l, best_q
-
-
-@numba.njit(cache=True)
-def _pgs_box(d, u0, b, g, tol, max_sweeps, q):
-    """Block projected Gauss-Seidel for the contact problem with friction whose bounds g (p) are
-    fixed (|t| <= g instead of nu lambda): block coordinate descent on the strictly convex
-    quadratic 1/2 q.D q + q.(u0 + [b; 0]) over a box, which converges (D positive definite).
-    d (2p, 2p), q (2p) in/out. Returns the sweeps used (negative: not converged)."""
-    p = b.shape[0]
-    m = q.shape[0]
-    u = u0 + d @ q
-    for sweep in range(1, max_sweeps + 1):
-        change = 0.0
-        scale = 0.0
-        for c in range(p):
-            rn = u[c] - d[c, c] * q[c] - d[c, p + c] * q[p + c] + b[c]
-            rt = u[p + c] - d[p + c, c] * q[c] - d[p + c, p + c] * q[p + c]
-            lam, qt = _local_box(rn, rt, d[c, c], d[c, p + c], d[p + c, p + c], g[c])
-            dl = lam - q[c]
-            if dl != 0.0:
-                for k in range(m):
-                    u[k] += d[k, c] * dl
-                q[c] = lam
-            dt_ = qt - q[p + c]
-            if dt_ != 0.0:
-                for k in range(m):
-                    u[k] += d[k, p + c] * dt_
-                q[p + c] = qt
-            change = max(change, abs(dl), abs(dt_))
-            scale = max(scale, abs(lam), abs(qt))
-        if change <= tol * max(scale, 1e-300):
-            return sweep
-    return -max_sweeps
-
-
-#: Friction bounds updated by :func:`_pgs_staggered` before it gives up.
-MAX_STAGGER = 100
-
-
-@numba.njit(cache=True)
-def _pgs_staggered(d, u0, b, nu, tol, max_sweeps, max_outer, q):
-    """The frictional contact problem as a sequence of problems with fixed friction bounds
-    (Tresca), each solved by :func:`_pgs_box` (which converges), until the bounds g equal
-    nu lambda of their own solution: then the solution has Coulomb friction (docs/sd.md
-    section 4). The bounds move towards nu lambda by a factor omega, halved (down to 1/64)
-    whenever the residual max |nu lambda - g| has not fallen since the previous update: in the
-    dense frictional networks of N = 400, c = 0.65 the plain update (omega = 1) cycles with
-    period two around a contact that opens and closes, omega = 0.3 converges in 14-19
-    updates. Started from q (in/out, 2p). Returns the sweeps used over all updates (negative:
-    an inner solve or the update did not converge)."""
-    p = b.shape[0]
-    g = np.empty(p)
-    total = 0
-    omega = 1.0
-    previous = math.inf
-    for c in range(p):
-        g[c] = _bound(nu[c], q[c])
-    for _ in range(max_outer):
-        sweeps = _pgs_box(d, u0, b, g, tol, max_sweeps, q)
-        if sweeps < 0:
-            return -(total + max_sweeps)
-        total += sweeps
-        change = 0.0
-        scale = 0.0
-        for c in range(p):
-            target = _bound(nu[c], q[c])
-            if math.isinf(nu[c]):
-                if target != g[c]:
-                    change = math.inf       # a rolling contact opened or closed: again
-            else:
-                change = max(change, abs(target - g[c]))
-                scale = max(scale, target)
-        if change <= tol * max(scale, 1e-300):
-            return total
-        if change >= previous:
-            omega = max(0.5 * omega, 1.0 / 64.0)
-        previous = change
-        for c in range(p):
-            target = _bound(nu[c], q[c])
-            g[c] = target if math.isinf(nu[c]) else g[c] + omega * (target - g[c])
-    return -max(total, 1)
-
-
-@numba.njit(cache=True)
-def _bound(nu, lam):
-    """The friction bound nu lambda (lambda >= 0), with inf x lambda read as inf for a contact
-    carrying a force and 0 for one that does not (rolling without slip, or no force at all)."""
-    if math.isinf(nu):
-        return math.inf if lam > 0.0 else 0.0
-    return nu * max(lam, 0.0)
-
-
-def _local_solve(d, u0, b, nus, tangential, tol, max_sweeps, q, relax=1.0, fallback="none"):
-    """The local contact problem (dense D over the contacts): block projected Gauss-Seidel
-    (:func:`_pgs`); with friction and ``fallback = "tresca"`` (setting ``friction_fallback``),
-    where it does not converge (it can cycle: Gauss-Seidel with Coulomb friction has no
-    convergence proof), the same problem again from its last iterate by fixed friction bounds
-    (:func:`_pgs_staggered`). Returns the sweeps used, negative if none converged."""
-    sweeps = _pgs(d, u0, b, nus, tangential, tol, max_sweeps, q, relax)
-    if sweeps > 0 or not tangential or fallback == "none":
-        return sweeps
-    more = _pgs_staggered(d, u0, b, nus, tol, max_sweeps, MAX_STAGGER, q)
-    return -sweeps + more if more > 0 else sweeps - abs(more)
-
-
 @dataclass
 class ContactSolution:
     """Contact forces of one velocity evaluation (``lam``, ``t`` per active contact)."""
@@ -510,15 +372,13 @@ class ContactSolution:
 def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *, dt: float = 0.01,
                    iterations: int = 3, tol: float = 1e-10, max_sweeps: int = 1000,
                    lagged_gap: np.ndarray | None = None, start: ContactSolution | None = None,
-                   relax: float = 1.0, fallback: str = "none") -> ContactSolution:
+                   relax: float = 1.0) -> ContactSolution:
     """Contact forces for the candidate contacts ``ct`` given the factorised SD ``system``
     (:class:`.solve.System`) at the same configuration. ``lagged``: ``lagged_gap`` (:func:`lag`)
     gives the step-start gaps and ``dt`` the length of the (sub)step. ``start``: the previous
     evaluation's solution, where the scalable splitting with friction starts from
     (:func:`_splitting`, ``q0``); no effect elsewhere. ``relax``: the under-relaxation of the
-    projected Gauss-Seidel with friction (:func:`_pgs`; setting ``friction_relaxation``);
-    ``fallback``: what follows a Gauss-Seidel solve with friction that did not converge
-    (:func:`_local_solve`; setting ``friction_fallback``)."""
+    projected Gauss-Seidel with friction (:func:`_pgs`; setting ``friction_relaxation``)."""
     nsph = system.n
     gd = system.shear_rate
     tangential = nu > 0.0
@@ -540,13 +400,12 @@ def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *,
             nus[gap > zeta * (1.0 + TOUCH_FRICTION)] = 0.0    # not touching yet: no friction
         if scalable:
             q0 = carried_forces(ct, start, tangential) if tangential else None
-            q, sweeps = _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0, relax,
-                                   fallback)
+            q, sweeps = _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0, relax)
         else:
             d = jm @ system.response(jm.T)
             d = 0.5 * (d + d.T)
             q = np.zeros(jm.shape[0])
-            sweeps = _local_solve(d, rel0, b, nus, tangential, tol, max_sweeps, q, relax, fallback)
+            sweeps = _pgs(d, rel0, b, nus, tangential, tol, max_sweeps, q, relax)
         lam = q[:p].copy()
         t = -q[p:].copy() if tangential else None
     else:
@@ -575,7 +434,7 @@ def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *,
 MAX_OUTER = 60
 
 
-def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0=None, relax=1.0, fallback="none"):
+def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0=None, relax=1.0):
     """The complementarity problem of the ``exact`` and ``lagged`` methods on a scalable system
     (``near_response``: the sparse near-field response K0 f; ``velocities``: the full solve)
     without the response matrix D = J K J^T (docs/sd_scale_solve.md section 5).
@@ -629,8 +488,7 @@ def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0=
             return q, 0
         act = np.flatnonzero(inset)
         qa = q[rows].copy()
-        if _local_solve(d0, u[rows] - d0 @ qa, b[act], nus[act], tangential, tol, max_sweeps, qa, relax,
-                        fallback) < 0:
+        if _pgs(d0, u[rows] - d0 @ qa, b[act], nus[act], tangential, tol, max_sweeps, qa, relax) < 0:
             return q, -outer
         g = np.zeros(m)
         g[rows] = qa

@@ -35,9 +35,6 @@ PRECONDITIONERS = ("self", "pairs")
 #: The random start (cell.random_configuration): spheres on random sites of a square lattice, or
 #: uniform random centres with their overlaps relaxed away (docs/sd.md section 1).
 START_METHODS = ("lattice", "disordered")
-#: What follows a projected Gauss-Seidel contact solve with friction that did not converge
-#: (contact._local_solve; docs/sd.md section 4).
-FRICTION_FALLBACKS = ("none", "tresca")
 #: The disordered start refuses area fractions whose spheres, inflated by half the start gap,
 #: would cover more than this: the relaxation ended without overlap up to 0.82 (c = 0.78 with
 #: gap 0.05 at N = 100 and 400) and random packings of equal discs jam near 0.84.
@@ -94,11 +91,6 @@ SETTINGS = Schema("SDSettings", (
     Param("friction_relaxation", float, 0.05, 1.0, default=1.0, in_id_at_default=False, recorded_at_default=False,
           help="under-relaxation of the contact solve's projected Gauss-Seidel with friction (exact, lagged): "
                "1 is plain Gauss-Seidel; 0.7 halved the solves that did not converge in a dense frictional cell"),
-    Param("friction_fallback", str, default="none", choices=FRICTION_FALLBACKS, in_id_at_default=False,
-          recorded_at_default=False,
-          help="where the contact solve's Gauss-Seidel with friction does not converge: none (its last iterate, "
-               "counted) | tresca (solved again by fixed friction bounds moved to nu lambda; converges where "
-               "Gauss-Seidel cycles)"),
     Param("start", str, default="lattice", choices=START_METHODS, in_id_at_default=False,
           recorded_at_default=False,
           help="random start: lattice (random sites of a square lattice; keeps square order above c = 0.7) | "
@@ -267,9 +259,6 @@ def inert(params: Mapping[str, Any], settings: Mapping[str, Any]) -> list[tuple[
     if params["nu"] == 0.0 or settings["contact"] not in COMPLEMENTARITY:
         out.append(("friction_relaxation", "has no effect without friction or a complementarity solve "
                                            "(contact = 'exact' or 'lagged' with nu > 0)"))
-    if params["nu"] == 0.0 or settings["contact"] not in COMPLEMENTARITY:
-        out.append(("friction_fallback", "has no effect without friction or a complementarity solve "
-                                         "(contact = 'exact' or 'lagged' with nu > 0)"))
     if settings["contact"] != "iterated":
         out.append(("iterations", f"has no effect with contact = {settings['contact']!r} (only 'iterated' "
                                   f"iterates)"))

@@ -207,65 +207,6 @@ def test_under_relaxed_pgs_converges_where_plain_gauss_seidel_cycles():
     assert np.array_equal(plain, again)
 
 
-@pytest.mark.parametrize("seed", range(40))
-def test_local_box_is_the_minimiser_of_the_fixed_bound_problem(seed):
-    """One contact with a fixed friction bound g: _local_box against a brute-force minimiser of
-    the quadratic over lambda >= 0, |q| <= g (scipy's L-BFGS-B), and its KKT conditions."""
-    from scipy.optimize import minimize
-    rng = np.random.default_rng(seed)
-    a = rng.normal(size=(2, 2))
-    A = a @ a.T + 0.05 * np.eye(2)
-    r = rng.normal(size=2)
-    g = [0.0, 0.1, 1.0, math.inf][seed % 4]
-    lam, q = ct._local_box(r[0], r[1], A[0, 0], A[0, 1], A[1, 1], g)
-    f = lambda x: 0.5 * x @ A @ x + r @ x                                # noqa: E731
-    ref = minimize(f, np.zeros(2), jac=lambda x: A @ x + r, method="L-BFGS-B",
-                   bounds=[(0.0, None), (-g if g < math.inf else None, g if g < math.inf else None)],
-                   options={"ftol": 1e-15, "gtol": 1e-13})
-    assert f(np.array([lam, q])) <= ref.fun + 1e-12
-    np.testing.assert_allclose([lam, q], ref.x, atol=1e-6)
-    w, sig = A @ [lam, q] + r
-    assert lam >= 0.0 and abs(q) <= g and w >= -1e-12 and abs(lam * w) <= 1e-12
-    if abs(q) < g:
-        assert abs(sig) <= 1e-12
-    else:
-        assert sig * q <= 1e-12
-
-
-@pytest.mark.parametrize("nu", [10.0, math.inf])
-def test_the_tresca_fallback_converges_where_gauss_seidel_cycles(nu):
-    """The strongly coupled D of test_pgs_reports_nonconvergence: plain projected Gauss-Seidel
-    cycles; with fallback = "tresca" (setting friction_fallback) the same call goes on from its
-    last iterate by fixed friction bounds moved to nu lambda, and ends at forces that satisfy
-    the Coulomb contact laws. Without the fallback the call reports the failure as before."""
-    p = 5
-    d, u0 = _coupled_problem(p)
-    nus = np.full(p, nu)
-    q = np.zeros(2 * p)
-    assert ct._local_solve(d, u0, np.zeros(p), nus, True, 1e-13, 2000, q) == -2000
-    q = np.zeros(2 * p)
-    sweeps = ct._local_solve(d, u0, np.zeros(p), nus, True, 1e-13, 2000, q, fallback="tresca")
-    assert sweeps > 2000
-    _assert_contact_laws(d, u0, np.zeros(p), nu, q, tol=1e-8)
-    # from zero the fixed-bound sequence alone reaches the same forces
-    alone = np.zeros(2 * p)
-    assert ct._pgs_staggered(d, u0, np.zeros(p), nus, 1e-13, 2000, ct.MAX_STAGGER, alone) > 0
-    np.testing.assert_allclose(alone, q, atol=1e-8 * np.abs(q).max())
-
-
-def test_the_fallback_changes_nothing_where_gauss_seidel_converges():
-    rng = np.random.default_rng(7)
-    p = 5
-    a = rng.normal(size=(2 * p, 2 * p))
-    d = 0.02 * a @ a.T + np.eye(2 * p)
-    u0 = rng.normal(size=2 * p)
-    u0[:p] = -np.abs(u0[:p])
-    plain, tresca = np.zeros(2 * p), np.zeros(2 * p)
-    n1 = ct._local_solve(d, u0, np.zeros(p), np.full(p, 5.0), True, 1e-13, 100000, plain)
-    n2 = ct._local_solve(d, u0, np.zeros(p), np.full(p, 5.0), True, 1e-13, 100000, tresca, fallback="tresca")
-    assert n1 == n2 > 0 and np.array_equal(plain, tresca)
-
-
 def test_contact_dipole_is_compressive():
     c = ct.Contacts(np.array([0]), np.array([1]), np.array([[2.001, 0.0]]), np.array([[1.0, 0.0]]),
                     np.array([[0.0, 1.0]]), np.array([1e-3]))

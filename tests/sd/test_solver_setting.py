@@ -338,16 +338,3 @@ def test_friction_relaxation_is_refused_without_friction():
     with pytest.raises(InputError, match="friction_relaxation"):
         _config(BASE + settings)                                    # nu = 0
     assert len(_ids(BASE.replace("nu = 0.0", "nu = 10.0") + settings)) == 1
-
-
-def test_friction_fallback_is_refused_without_friction_and_kept_out_of_old_ids():
-    settings = '[settings]\ndiscard = 0\nblock = 0.5\ncontact = "lagged"\nfriction_fallback = "tresca"\n'
-    with pytest.raises(InputError, match="friction_fallback"):
-        _config(BASE + settings)                                    # nu = 0
-    frictional = BASE.replace("nu = 0.0", "nu = 10.0")
-    plain = '[settings]\ndiscard = 0\nblock = 0.5\ncontact = "lagged"\n'
-    assert len(_ids(frictional + settings)) == 1
-    assert _ids(frictional + settings) != _ids(frictional + plain)
-    explicit = plain.replace('"lagged"\n', '"lagged"\nfriction_fallback = "none"\n')
-    assert _ids(frictional + plain) == _ids(frictional + explicit)
-
