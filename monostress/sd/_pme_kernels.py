@@ -81,7 +81,8 @@ def cell_sort(u, nc):
 #: caller loaded from numba's cache differed from a fresh compile when that kernel had been cached
 #: by an earlier process (eta 7e-15 apart after one N = 400 step of a process whose cache a small run
 #: had filled first; tests/sd/test_farfield_fast.py, the cache-history test).
-block_from_derivs = numba.njit(cache=True, error_model="numpy", inline="always")(_block_from_derivs_kernel.py_func)
+block_from_derivs = numba.njit(cache=True, error_model="numpy", inline="always")(
+    getattr(_block_from_derivs_kernel, "py_func", _block_from_derivs_kernel))   # plain under NUMBA_DISABLE_JIT
 
 
 # inline="always": compiled into its caller real_pairs at numba's IR level. As a separate function
