@@ -14,7 +14,6 @@ seconds, columns solved and the CPU seconds spent solving them; checks that both
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 
@@ -24,7 +23,7 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_
 import numpy as np  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
-from monostress.sd import contact, spec  # noqa: E402
+from monostress.sd import checkpoint, contact, spec  # noqa: E402
 from monostress.sd import simulate as sim  # noqa: E402
 
 
@@ -41,8 +40,8 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=2)
     a = ap.parse_args()
     with np.load(a.checkpoint) as z:
-        sig = json.loads(str(z["signature"]))
-        pos, gamma, strain = z["pos"].copy(), float(z["gamma"]), float(z["time"])
+        sig, at = checkpoint.configuration(z)
+    pos, gamma, strain = at.pos, at.gamma, at.time
     print(f"N = {sig['n']}, c = {sig['c']}, zeta = {sig['zeta']}, {sig['contact']} contacts, from strain "
           f"{strain:.3g}, {a.steps} steps; load average {os.getloadavg()[0]:.2f}")
     cached = contact._near_columns

@@ -14,7 +14,6 @@ first. Trajectories part after the first solve that differs, so eta agrees only 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -26,8 +25,8 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_
 import numpy as np  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
+from monostress.sd import checkpoint, spec  # noqa: E402
 from monostress.sd import simulate as sim  # noqa: E402
-from monostress.sd import spec  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_sparse import count_far_field_products  # noqa: E402
@@ -41,8 +40,8 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=2)
     a = ap.parse_args()
     with np.load(a.checkpoint) as z:
-        sig = json.loads(str(z["signature"]))
-        pos, gamma, strain = z["pos"].copy(), float(z["gamma"]), float(z["time"])
+        sig, at = checkpoint.configuration(z)
+    pos, gamma, strain = at.pos, at.gamma, at.time
     base = {k: v for k, v in sig.items() if k in spec.SETTINGS.names and k != "friction_relaxation"}
     products = count_far_field_products()
     relaxations = [float(r) for r in a.relax.split(",")]

@@ -13,13 +13,12 @@ and a run's friction_relaxation comes with its signature).
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from monostress.sd import contact, spec
+from monostress.sd import checkpoint, contact, spec
 from monostress.sd import simulate as sim
 
 
@@ -32,8 +31,8 @@ def main() -> int:
                                                                   "solve_contacts' 1000)")
     a = ap.parse_args()
     with np.load(a.checkpoint) as z:
-        sig = json.loads(str(z["signature"]))
-        pos, gamma, strain = z["pos"].copy(), float(z["gamma"]), float(z["time"])
+        sig, at = checkpoint.configuration(z)
+    pos, gamma, strain = at.pos, at.gamma, at.time
     s = spec.SETTINGS.validate({k: v for k, v in sig.items() if k in spec.SETTINGS.names})
     model = sim.Model(sig["n"], sig["c"], sig["zeta"], sig["nu"], s)
     contact.MAX_OUTER = a.max_outer

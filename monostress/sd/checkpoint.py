@@ -14,6 +14,7 @@ checkpoint with another signature belongs to another run (or an older format) an
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -104,6 +105,14 @@ def pack(signature: str, r: Resume) -> dict[str, np.ndarray]:
         "sizes": np.asarray(r.sizes, dtype=np.int64),
         **_start_arrays(r.contact_start),
     }
+
+
+def configuration(arrays) -> tuple[dict, State]:
+    """The run a checkpoint belongs to (its signature, parsed) and the configuration it holds
+    (centres, strain, time), for tools that step a run on from its checkpoint
+    (``scripts/contact_convergence.py``, ``benchmarks/bench_friction_relaxation.py``)."""
+    return json.loads(str(arrays["signature"])), State(np.array(arrays["pos"], dtype=float),
+                                                       float(arrays["gamma"]), float(arrays["time"]))
 
 
 def unpack(arrays, signature: str) -> Resume | None:

@@ -15,6 +15,7 @@ from monostress.errors import InputError
 from monostress.runcontext import RunContext
 from monostress.sd import simulate as sim
 from monostress.sd.cell import min_gap, minimum_image, random_configuration
+from monostress.sd.checkpoint import configuration
 from monostress.sd.integrate import State, rk4_step
 from monostress.stats import autocorrelation_time, block_statistics, mean_error
 from monostress.study.checkpoints import CheckpointFile
@@ -226,6 +227,9 @@ def test_checkpoint_resume_is_bit_identical(tmp_path):
         assert path.exists()
         with np.load(path) as z:
             wall_before, cpu_before = float(z["counter_wall_s"]), float(z["counter_cpu_s"])
+            run, at = configuration(z)             # what the tools that step a run on read
+        assert run["seed"] == 2 and run["n"] == 9 and run["model"] == sim.MODEL_VERSION
+        assert at.time == pytest.approx(0.01 * (96 if extra else 50)) and at.pos.shape == (9, 2)
         out = sim.simulate(**kw, ctx=RunContext(checkpoint=sink, checkpoint_every=0.5))
         assert out.summary["resumed_at_step"] == (96 if extra else 50)   # multiples of 3 with reuse
         assert not path.exists()                       # removed once the run is finished
