@@ -13,9 +13,10 @@ seconds, columns solved and the CPU seconds spent solving them; checks that both
 
 from __future__ import annotations
 
-import argparse
 import os
+import sys
 import time
+from pathlib import Path
 
 for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ[_v] = "1"
@@ -23,8 +24,11 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_
 import numpy as np  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
-from monostress.sd import checkpoint, contact, spec  # noqa: E402
+from monostress.sd import contact, spec  # noqa: E402
 from monostress.sd import simulate as sim  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_sparse import checkpoint_benchmark  # noqa: E402
 
 
 def every_column(system, jm, rows, solved):
@@ -33,15 +37,7 @@ def every_column(system, jm, rows, solved):
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("checkpoint")
-    ap.add_argument("--steps", type=int, default=10)
-    ap.add_argument("--nu", default="0,10")
-    ap.add_argument("--rounds", type=int, default=2)
-    a = ap.parse_args()
-    with np.load(a.checkpoint) as z:
-        sig, at = checkpoint.configuration(z)
-    pos, gamma, strain = at.pos, at.gamma, at.time
+    a, sig, pos, gamma, strain = checkpoint_benchmark(__doc__, 10, "--nu", "0,10")
     print(f"N = {sig['n']}, c = {sig['c']}, zeta = {sig['zeta']}, {sig['contact']} contacts, from strain "
           f"{strain:.3g}, {a.steps} steps; load average {os.getloadavg()[0]:.2f}")
     cached = contact._near_columns

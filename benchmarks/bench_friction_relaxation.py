@@ -13,7 +13,6 @@ first. Trajectories part after the first solve that differs, so eta agrees only 
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
@@ -22,26 +21,17 @@ from pathlib import Path
 for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ[_v] = "1"
 
-import numpy as np  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
-from monostress.sd import checkpoint, spec  # noqa: E402
 from monostress.sd import simulate as sim  # noqa: E402
+from monostress.sd import spec  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_sparse import count_far_field_products  # noqa: E402
+from bench_sparse import checkpoint_benchmark, count_far_field_products  # noqa: E402
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("checkpoint")
-    ap.add_argument("--steps", type=int, default=30)
-    ap.add_argument("--relax", default="1,0.5")
-    ap.add_argument("--rounds", type=int, default=2)
-    a = ap.parse_args()
-    with np.load(a.checkpoint) as z:
-        sig, at = checkpoint.configuration(z)
-    pos, gamma, strain = at.pos, at.gamma, at.time
+    a, sig, pos, gamma, strain = checkpoint_benchmark(__doc__, 30, "--relax", "1,0.5")
     base = {k: v for k, v in sig.items() if k in spec.SETTINGS.names and k != "friction_relaxation"}
     products = count_far_field_products()
     relaxations = [float(r) for r in a.relax.split(",")]

@@ -42,6 +42,25 @@ GAMMA = 0.3
 ZETA = 1e-3
 
 
+def checkpoint_benchmark(doc: str, steps: int, option: str, default: str):
+    """The command line shared by the benchmarks that step a run on from one of its checkpoints
+    (``checkpoint``, ``--steps``, ``--rounds`` and one list ``option``): returns the parsed
+    arguments, the run's signature and the checkpoint's centres, strain and time."""
+    import argparse
+
+    from monostress.sd import checkpoint
+
+    ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("checkpoint")
+    ap.add_argument("--steps", type=int, default=steps)
+    ap.add_argument(option, default=default)
+    ap.add_argument("--rounds", type=int, default=2)
+    a = ap.parse_args()
+    with np.load(a.checkpoint) as z:
+        sig, at = checkpoint.configuration(z)
+    return a, sig, at.pos, at.gamma, at.time
+
+
 def count_far_field_products() -> list[int]:
     """Count every far-field product of the iterative path from now on (``IterativeSystem._matvec``
     wrapped): a one-element list the caller reads and resets."""
