@@ -24,6 +24,7 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_
 import numpy as np  # noqa: E402
 
 from monostress.sd import simulate as sim  # noqa: E402
+from monostress.sd import spec  # noqa: E402
 from monostress.sd.cell import random_configuration  # noqa: E402
 from monostress.sd.contact import candidates, solve_contacts  # noqa: E402
 from monostress.sd.farfield import ewald_setup  # noqa: E402
@@ -44,10 +45,10 @@ def best(f, repeat=5, number=20):
 
 def sheared(n, c, zeta=1e-3, strain=1.0, seed=1):
     """A configuration after some shear (so that it has contacts), and the strain there."""
-    s = sim.check_settings({"discard": 0.0, "block": strain, "save_every": 10 ** 6})
+    s = spec.SETTINGS.validate({"discard": 0.0, "block": strain, "save_every": 10 ** 6})
     model = sim.Model(n, c, zeta, 0.0, s)
     conf = random_configuration(n, c, seed, gap=0.05)
-    out = sim.run(model, conf.pos, int(round(strain / s["dt"])))
+    out = sim.run(model, conf.pos, int(round(strain / s.dt)))
     return out.final, sim.reset_strain(strain), model.box
 
 
@@ -83,7 +84,7 @@ def split(n=25, c=0.4, zeta=1e-3):
 
 def per_step(n, c, zeta=1e-3, steps=20, **settings):
     pos, g, box = sheared(n, c, zeta, strain=0.2)
-    s = sim.check_settings({"discard": 0.0, "block": 1.0, "save_every": 10 ** 6, **settings})
+    s = spec.SETTINGS.validate({"discard": 0.0, "block": 1.0, "save_every": 10 ** 6, **settings})
     model = sim.Model(n, c, zeta, 0.0, s)
     out = []
     for _ in range(3):
