@@ -77,7 +77,7 @@ import pandas as pd
 
 from ..atomic import atomic_path
 from ..errors import InputError
-from ..sd.spec import SETTINGS
+from ..sd.spec import SETTINGS, inert
 from ..stats import block_statistics, mean_error, n_blocks
 from ..study.analysis import POINT, pool_blocks, short_value
 from ..study.query import filter_runs
@@ -133,9 +133,22 @@ def select_runs(store: RunStore, *, where: Sequence[str] = (), sweep: str | None
         if len(g) > 1:
             varying += [c for c in compared if c not in varying and g[c].nunique(dropna=False) > 1]
     varying = [c for c in compared if c in varying]
-    runs["_variant"] = [", ".join(f"{c.split('.', 1)[1]}={short_value(r[c])}" for c in varying)
+    runs["_variant"] = [", ".join(f"{c.split('.', 1)[1]}={short_value(r[c])}" for c in varying
+                                  if c.split(".", 1)[1] not in _inert(r))
                         for _, r in runs.iterrows()] if varying else ""
     return runs
+
+
+def _inert(run: pd.Series) -> set[str]:
+    """The settings that cannot affect this stored run (:func:`.sd.spec.inert`; e.g.
+    friction_relaxation without friction): left out of its label."""
+    params = {k.split(".", 1)[1]: v for k, v in run.items() if k.startswith("param.")}
+    settings = {p.name: run.get(f"setting.{p.name}", p.default) for p in SETTINGS}
+    settings = {k: (SETTINGS[k].default if isinstance(v, float) and math.isnan(v) else v) for k, v in settings.items()}
+    try:
+        return {name for name, _ in inert(params, settings)}
+    except (KeyError, TypeError, ValueError):      # a run stored without some parameter: label it in full
+        return set()
 
 
 def _run_info(g: pd.DataFrame) -> dict:

@@ -312,3 +312,17 @@ def test_a_setting_missing_at_its_default_is_its_default_in_the_variants(tmp_pat
     d = pd.read_csv(tmp_path / "out" / "dense.csv", keep_default_na=False, na_values=[""])
     eta = d[d["quantity"] == "eta"] if "quantity" in d else d
     assert set(eta["variant"]) == {"start=lattice", "start=disordered"}
+
+
+def test_a_setting_without_effect_on_a_run_is_left_out_of_its_label(tmp_path):
+    """friction_relaxation varies between the two nu = 10 runs at c = 0.6, so it is part of the
+    variants; it cannot act on the nu = 0 runs (``sd.spec.inert``), whose labels leave it out."""
+    from monostress.figures.beyond import select_runs
+    st = RunStore(tmp_path / "relax")
+    write_run(st, c=0.6, n=400, nu=10.0, blocks={"eta": spread(9.1)})
+    write_run(st, c=0.6, n=400, nu=10.0, settings={"friction_relaxation": 0.7}, blocks={"eta": spread(9.2)})
+    write_run(st, c=0.6, n=400, blocks={"eta": spread(6.3)})
+    runs = select_runs(st).set_index(["param.nu", "setting.friction_relaxation"])["_variant"]
+    assert runs.loc[(10.0, 0.7)] == "friction_relaxation=0.7"
+    assert runs.loc[(10.0, 1.0)] == "friction_relaxation=1"
+    assert runs.loc[(0.0, 1.0)] == ""
