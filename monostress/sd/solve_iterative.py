@@ -46,7 +46,7 @@ from scipy.linalg import solve_triangular
 from ..errors import InputError, MonostressError
 from .farfield import SELF_MOBILITY, grand_mobility, in_plane_pair_blocks
 from .nearfield import DEFAULT_CUTOFF
-from .sparse import LubricationSystem, NearField, SparseFactor, layout_index, pair_indices, strain_column
+from .sparse import LubricationSystem, NearField, SparseFactor, assemble_pairs, layout_index, strain_column
 from .spec import FAR_FIELDS, PRECONDITIONERS
 
 #: Default relative tolerance of the preconditioned residual.
@@ -259,7 +259,6 @@ def pair_resistance(near: NearField, m0: np.ndarray, cutoff: float = PAIR_CUTOFF
     definite where a sphere has several close neighbours, which the plain pairwise-additive sum
     (all w = 1) is not."""
     n = near.n
-    idx = layout_index(n, "blocks")
     m0 = 0.5 * (m0 + m0.T)
     r0 = np.linalg.inv(m0)
     i, j, r = near.pairs
@@ -282,11 +281,11 @@ def pair_resistance(near: NearField, m0: np.ndarray, cutoff: float = PAIR_CUTOFF
     rest = 1.0 - np.bincount(i, w, minlength=n) - np.bincount(j, w, minlength=n)
     blocks = np.linalg.inv(blocks)
     blocks = 0.5 * (blocks + blocks.transpose(0, 2, 1)) * w[:, None, None]
-    rows, cols = pair_indices(idx, i, j)
-    srow = np.repeat(idx, 6, axis=1).ravel()
-    scol = np.tile(idx, (1, 6)).ravel()
-    data = np.concatenate([blocks.ravel(), (rest[:, None, None] * r0).ravel()])
-    return sp.csr_matrix((data, (np.concatenate([rows, srow]), np.concatenate([cols, scol]))), shape=(6 * n, 6 * n))
+    own = np.zeros((n, 12, 12))                                # the self terms, as "pairs" (a, a)
+    own[:, :6, :6] = rest[:, None, None] * r0
+    every = np.arange(n)
+    return assemble_pairs(n, np.concatenate([i, every]), np.concatenate([j, every]),
+                          np.concatenate([blocks, own]), "blocks")
 
 
 class Preconditioner:

@@ -5,9 +5,8 @@ by a sparse direct factorisation (docs/sd_scale_solve.md).
   (exactly the blocks :class:`.solve.System` scatters densely: :func:`.nearfield.find_pairs`,
   :func:`.nearfield.lubrication` with no second cut-off, images included, a sphere's own image
   folded onto its diagonal block) as a 6N x 6N CSR matrix in O(N): the block values from the
-  numba pair kernel, the (row, column) indices of the 144 entries of each pair built by
-  vectorised numpy, duplicates (one particle in several pairs) summed by the COO -> CSR
-  conversion (O(nnz)).
+  numba pair kernel, scattered straight into CSR with sorted columns by :func:`_pair_csr`
+  (one particle in several pairs: its entries summed in place, pairs in order).
 * :class:`NearField` -- that matrix split into the four blocks L_FU, L_FE, L_SU, L_SE of the
   ``"blocks"`` layout (velocity part [:3N], strain part [3N:]), and the pair list.
 * :class:`SparseFactor` -- sparse LU (SuperLU, symmetric mode: a minimum-degree ordering of
@@ -62,18 +61,108 @@ def pair_indices(idx: np.ndarray, i: np.ndarray, j: np.ndarray):
     return rows, cols
 
 
+@numba.njit(cache=True)
+def _pair_csr(n, idx, i, j, blocks):
+    """(indptr, indices, data) of the 6n x 6n CSR matrix sum_p of the (12, 12) blocks of pairs
+    (i_p, j_p) scattered onto rows and columns [idx[i_p], idx[j_p]], with every row's columns
+    sorted and each entry summed once (no duplicates). The pattern: row idx[a, r] holds the six
+    columns idx[b, :] of every particle b that shares a pair with a (a itself included). Entries
+    are summed in pair order."""
+    npair = i.shape[0]
+    start = np.zeros(n + 1, np.int64)
+    for p in range(npair):
+        start[i[p] + 1] += 2
+        start[j[p] + 1] += 2
+    for a in range(n):
+        start[a + 1] += start[a]
+    nb = np.empty(start[n], np.int64)
+    fill = start[:n].copy()
+    for p in range(npair):
+        a, b = i[p], j[p]
+        nb[fill[a]] = a
+        nb[fill[a] + 1] = b
+        fill[a] += 2
+        nb[fill[b]] = b
+        nb[fill[b] + 1] = a
+        fill[b] += 2
+    cnt = np.zeros(n, np.int64)                 # distinct neighbours, sorted, at nb[start[a]:]
+    for a in range(n):
+        s, e = start[a], start[a + 1]
+        if e > s:
+            seg = np.sort(nb[s:e])
+            k = 0
+            for t in range(seg.shape[0]):
+                if k == 0 or seg[t] != nb[s + k - 1]:
+                    nb[s + k] = seg[t]
+                    k += 1
+            cnt[a] = k
+    size = 6 * n
+    colpos = np.empty(6 * start[n], np.int64)   # (neighbour slot, component) -> place in the row
+    rowlen = np.zeros(size, np.int64)
+    for a in range(n):
+        m = 6 * cnt[a]
+        if m == 0:
+            continue
+        cols = np.empty(m, np.int64)
+        for k in range(cnt[a]):
+            for c in range(6):
+                cols[6 * k + c] = idx[nb[start[a] + k], c]
+        order = np.argsort(cols)
+        for t in range(m):
+            colpos[6 * start[a] + order[t]] = t
+        for r in range(6):
+            rowlen[idx[a, r]] = m
+    indptr = np.zeros(size + 1, np.int64)
+    for g in range(size):
+        indptr[g + 1] = indptr[g] + rowlen[g]
+    indices = np.empty(indptr[size], np.int64)
+    data = np.zeros(indptr[size])
+    for a in range(n):
+        for k in range(cnt[a]):
+            for c in range(6):
+                t = colpos[6 * (start[a] + k) + c]
+                col = idx[nb[start[a] + k], c]
+                for r in range(6):
+                    indices[indptr[idx[a, r]] + t] = col
+    pair = np.empty(2, np.int64)
+    for p in range(npair):
+        pair[0], pair[1] = i[p], j[p]
+        for sa in range(2):
+            a = pair[sa]
+            s, e = start[a], start[a] + cnt[a]
+            for sb in range(2):
+                b = pair[sb]
+                lo, hi = s, e - 1                # the slot of b among a's neighbours
+                while lo < hi:
+                    mid = (lo + hi) // 2
+                    if nb[mid] < b:
+                        lo = mid + 1
+                    else:
+                        hi = mid
+                base = 6 * lo
+                for r in range(6):
+                    row0 = indptr[idx[a, r]]
+                    for c in range(6):
+                        data[row0 + colpos[base + c]] += blocks[p, 6 * sa + r, 6 * sb + c]
+    return indptr, indices, data
+
+
 def assemble_pairs(n: int, i, j, blocks, layout: str = "blocks") -> sp.csr_matrix:
     """sum over pairs of the (P, 12, 12) blocks scattered onto particles (i, j), as 6N x 6N CSR
-    (the sparse twin of :func:`.nearfield.add_pair_blocks` on a zero matrix)."""
-    idx = layout_index(n, layout)
-    i = np.asarray(i, np.int64)
-    j = np.asarray(j, np.int64)
+    with sorted columns and no duplicates (the sparse twin of :func:`.nearfield.add_pair_blocks`
+    on a zero matrix), assembled in O(P) by :func:`_pair_csr`. Equal to the COO route
+    ``csr_matrix((blocks.ravel(), pair_indices(idx, i, j)))`` with its duplicates summed, to
+    rounding (the order of the sums differs), with the same pattern (tests/sd/test_sparse.py)."""
+    idx = np.ascontiguousarray(layout_index(n, layout), dtype=np.int64)
+    i = np.ascontiguousarray(i, dtype=np.int64)
+    j = np.ascontiguousarray(j, dtype=np.int64)
     size = 6 * n
     if i.size == 0:
         return sp.csr_matrix((size, size))
-    rows, cols = pair_indices(idx, i, j)
-    mat = sp.csr_matrix((np.ascontiguousarray(blocks).ravel(), (rows, cols)), shape=(size, size))
-    mat.sum_duplicates()
+    indptr, indices, data = _pair_csr(n, idx, i, j, np.ascontiguousarray(blocks, dtype=float))
+    mat = sp.csr_matrix((data, indices, indptr), shape=(size, size))
+    mat.has_sorted_indices = True
+    mat.has_canonical_format = True
     return mat
 
 

@@ -1,6 +1,6 @@
 """Sparse near field and the sparse lubrication-only solve (monostress.sd.sparse) against the dense
 route of monostress.sd.solve (System, lubrication_matrix): the same pairs, the same blocks, a
-different assembly (COO -> CSR, sums in another order) and a different factorisation (SuperLU in
+different assembly (compiled CSR, sums in another order) and a different factorisation (SuperLU in
 symmetric mode vs LAPACK Cholesky), so agreement to rounding is the test."""
 
 from __future__ import annotations
@@ -76,6 +76,41 @@ def test_sparse_lubrication_equals_dense_assembly(n, c, gamma):
         assert rel(mat.toarray(), dense) <= 1e-14
         # O(N) storage: at most 144 entries per pair (fewer where pairs share a particle block)
         assert mat.nnz <= 144 * len(pairs[0])
+
+
+def coo_assembly(n, i, j, blocks, layout):
+    """The obvious twin of :func:`.sparse.assemble_pairs`: every entry of every block as a COO
+    triplet, duplicates summed by scipy's COO -> CSR conversion."""
+    import scipy.sparse as sp
+    rows, cols = sps.pair_indices(sps.layout_index(n, layout), np.asarray(i), np.asarray(j))
+    mat = sp.csr_matrix((np.ascontiguousarray(blocks).ravel(), (rows, cols)), shape=(6 * n, 6 * n))
+    mat.sum_duplicates()
+    return mat
+
+
+@pytest.mark.parametrize("layout", ["blocks", "particles"])
+def test_the_compiled_csr_assembly_equals_the_coo_route(layout):
+    """Same pattern (row pointers and sorted column indices), same values to rounding: pairs that
+    share particles, a sphere paired with its own image (i == j), particles without pairs, and
+    random blocks (not symmetric), so that every sub-block lands where COO puts it."""
+    rng = np.random.default_rng(3)
+    n = 30
+    i = np.array([0, 0, 1, 5, 5, 7, 7, 12, 29, 3, 3])
+    j = np.array([1, 2, 2, 5, 6, 8, 9, 12, 0, 4, 4])          # (5, 5), (12, 12): own images; (3, 4) twice
+    blocks = rng.normal(size=(len(i), 12, 12))
+    fast, slow = sps.assemble_pairs(n, i, j, blocks, layout), coo_assembly(n, i, j, blocks, layout)
+    np.testing.assert_array_equal(fast.indptr, slow.indptr)
+    np.testing.assert_array_equal(fast.indices, slow.indices)
+    assert rel(fast.data, slow.data) <= 1e-15
+    assert fast.has_canonical_format
+    # a real configuration: the lubrication blocks of N = 100 at c = 0.6
+    pos, box = sheared_config(100, 0.6, 0.3)
+    pi, pj, r = find_pairs(pos, box, 0.3, 4.0)
+    from monostress.sd.nearfield import lubrication
+    lb = lubrication(r, cutoff=np.inf)
+    fast, slow = sps.assemble_pairs(100, pi, pj, lb, layout), coo_assembly(100, pi, pj, lb, layout)
+    np.testing.assert_array_equal(fast.indices, slow.indices)
+    assert rel(fast.data, slow.data) <= 1e-15
 
 
 @pytest.mark.parametrize("n,c,gamma", CASES)
