@@ -2,7 +2,7 @@
 # Regenerate results/beyond/ (issue "Beyond the paper's reach"): run the study's configs into
 # results/beyond/store, then draw every figure of monostress.figures.beyond into results/beyond/.
 #
-#   bash scripts/make_beyond_results.sh                  # everything (estimated 60-65 h of CPU, 30-35 h on 2 cores)
+#   bash scripts/make_beyond_results.sh                  # everything (estimated 64-69 h of CPU, 32-37 h on 2 cores)
 #   bash scripts/make_beyond_results.sh --figures-only   # only redraw from the committed store
 #   bash scripts/make_beyond_results.sh -j 4             # worker processes per sweep (default 2)
 #
@@ -45,6 +45,8 @@ for z in 1e-3 1e-2; do for nu in 0.5 10; do for s in 1 2; do for p in a b c; do
 SWEEPS="$SWEEPS dense_start:100"
 # the nu = 10 runs of dense_z1e-3_nu10_s1_a with under-relaxed contact solves (do failed solves bias eta?)
 SWEEPS="$SWEEPS dense_relax:100"
+# c = 0.72 and 0.74 from the disordered start over 60 strain units (the ordered state's eta)
+SWEEPS="$SWEEPS dense_long:100"
 
 if [ "$FIGURES_ONLY" = 0 ]; then
     "$MS" sweep configs/tradeoff_dense.toml --store results/tradeoff_dense -j "$JOBS" \
