@@ -18,9 +18,11 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 import numpy as np
 
+from monostress.errors import InputError
 from monostress.figures.common import filter_runs
 from monostress.stats import autocorrelation_time
 from monostress.study import RunStore
@@ -71,8 +73,12 @@ def main() -> int:
     ap.add_argument("--to", dest="stop", type=float, default=math.inf, help="window end (default: the run's end)")
     ap.add_argument("--bin", type=float, default=2.0, help="strain width of the trace bins (default 2)")
     a = ap.parse_args()
-    store = RunStore(a.store)
-    runs = filter_runs(store, "sd", where=a.where)
+    try:
+        store = RunStore(a.store)
+        runs = filter_runs(store, "sd", where=a.where)
+    except InputError as exc:                      # one line, exit 2, as the CLI does
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     if runs.empty:
         print("no ok sd run matches")
         return 1
