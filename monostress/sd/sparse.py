@@ -51,16 +51,6 @@ def layout_index(n: int, layout: str = "blocks") -> np.ndarray:
     raise InputError(f"layout must be one of {LAYOUTS}, got {layout!r}")
 
 
-def pair_indices(idx: np.ndarray, i: np.ndarray, j: np.ndarray):
-    """Row and column indices (P * 144,) of the entries of the (P, 12, 12) pair blocks, in the
-    order of ``blocks.ravel()``: block p row a, column b goes to (G[p, a], G[p, b]) with
-    G[p] = [idx[i_p], idx[j_p]]."""
-    g = np.concatenate([idx[i], idx[j]], axis=1)             # (P, 12)
-    rows = np.repeat(g, 12, axis=1).ravel()
-    cols = np.tile(g, (1, 12)).ravel()
-    return rows, cols
-
-
 @numba.njit(cache=True)
 def _pair_csr(n, idx, i, j, blocks):
     """(indptr, indices, data) of the 6n x 6n CSR matrix sum_p of the (12, 12) blocks of pairs
@@ -150,9 +140,9 @@ def _pair_csr(n, idx, i, j, blocks):
 def assemble_pairs(n: int, i, j, blocks, layout: str = "blocks") -> sp.csr_matrix:
     """sum over pairs of the (P, 12, 12) blocks scattered onto particles (i, j), as 6N x 6N CSR
     with sorted columns and no duplicates (the sparse twin of :func:`.nearfield.add_pair_blocks`
-    on a zero matrix), assembled in O(P) by :func:`_pair_csr`. Equal to the COO route
-    ``csr_matrix((blocks.ravel(), pair_indices(idx, i, j)))`` with its duplicates summed, to
-    rounding (the order of the sums differs), with the same pattern (tests/sd/test_sparse.py)."""
+    on a zero matrix), assembled in O(P) by :func:`_pair_csr`. Equal to the COO route (every
+    block entry as a triplet, duplicates summed by scipy; the twin in tests/sd/test_sparse.py)
+    to rounding (the order of the sums differs), with the same pattern."""
     idx = np.ascontiguousarray(layout_index(n, layout), dtype=np.int64)
     i = np.ascontiguousarray(i, dtype=np.int64)
     j = np.ascontiguousarray(j, dtype=np.int64)

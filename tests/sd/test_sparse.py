@@ -80,9 +80,12 @@ def test_sparse_lubrication_equals_dense_assembly(n, c, gamma):
 
 def coo_assembly(n, i, j, blocks, layout):
     """The obvious twin of :func:`.sparse.assemble_pairs`: every entry of every block as a COO
-    triplet, duplicates summed by scipy's COO -> CSR conversion."""
+    triplet (block p, row a, column b at (G[p, a], G[p, b]), G[p] = [idx[i_p], idx[j_p]]),
+    duplicates summed by scipy's COO -> CSR conversion."""
     import scipy.sparse as sp
-    rows, cols = sps.pair_indices(sps.layout_index(n, layout), np.asarray(i), np.asarray(j))
+    idx = sps.layout_index(n, layout)
+    g = np.concatenate([idx[np.asarray(i)], idx[np.asarray(j)]], axis=1)     # (P, 12)
+    rows, cols = np.repeat(g, 12, axis=1).ravel(), np.tile(g, (1, 12)).ravel()
     mat = sp.csr_matrix((np.ascontiguousarray(blocks).ravel(), (rows, cols)), shape=(6 * n, 6 * n))
     mat.sum_duplicates()
     return mat
