@@ -13,7 +13,8 @@ from ..atomic import atomic_path
 
 
 @click.command("db")
-@click.argument("action", required=False, type=click.Choice(["check", "migrate"]), metavar="[check|migrate]")
+@click.argument("action", required=False, type=click.Choice(["check", "migrate", "merge"]),
+                metavar="[check|migrate|merge]")
 @click.option("--store", "store_dir", type=click.Path(file_okay=False), default="results/store",
               show_default=True, help="Run store directory.")
 @click.option("--kind", "kind", metavar="KIND", help="Only runs of this kind.")
@@ -26,11 +27,13 @@ from ..atomic import atomic_path
 @click.option("--repair", is_flag=True,
               help="With check: move every bad entry to <store>/quarantine/ (the next sweep recomputes those "
                    "runs) and say what was moved.")
+@click.option("--from", "sources", multiple=True, type=click.Path(file_okay=False), metavar="STORE",
+              help="With merge: a store whose complete runs to copy into --store (repeatable).")
 @click.option("--sql", "sql", metavar="QUERY",
               help="Run a DuckDB query over the store (views <kind>_summary, <kind>_<table>, e.g. sd_summary, "
                    "sd_blocks: the complete runs) and print the result (or write it with --csv). Needs the "
                    "extra: pip install 'monostress[sql]'.")
-def db(action, store_dir, kind, status, where, csv_path, repair, sql) -> None:
+def db(action, store_dir, kind, status, where, csv_path, repair, sources, sql) -> None:
     """List the runs of the store: run id prefix, kind, status, parameters, headline results.
 
     Runs whose files are unreadable or incomplete are skipped, each with one warning line.
@@ -45,6 +48,12 @@ def db(action, store_dir, kind, status, where, csv_path, repair, sql) -> None:
     to the current one (<kind>/<table>/<run_id>.parquet); safe to interrupt and rerun.
 
     \b
+    monostress db merge --from STORE [--from STORE ...]: copy the complete runs of other stores
+    (made on other machines, say) into --store, each written atomically with this store's schema;
+    a run --store has as ok is kept, a failed one is replaced by an ok one; trajectories, the
+    checkpoints of runs under way and sweep records come along. Rerunning copies nothing twice.
+
+    \b
     monostress db --sql "select ..." [--csv FILE]: a DuckDB query over the views <kind>_summary
     (every complete run, ok and failed) and <kind>_<table> (the ok runs' extra tables).
     """
@@ -53,6 +62,15 @@ def db(action, store_dir, kind, status, where, csv_path, repair, sql) -> None:
     from ..study.query import apply_where, check_where
     from ..study.store import known_kind
 
+    if sources and action != "merge":
+        raise click.UsageError("'--from' goes with 'db merge'")
+    if action == "merge":
+        if kind or status or where or csv_path or sql or repair:
+            raise click.UsageError("'db merge' takes only --store and --from")
+        if not sources:
+            raise click.UsageError("'db merge' needs at least one --from STORE")
+        _merge(RunStore(store_dir), [RunStore(src) for src in sources])
+        return
     if action == "check":
         if kind or status or where or csv_path or sql:
             raise click.UsageError("'db check' takes only --store and --repair")
@@ -94,6 +112,34 @@ def db(action, store_dir, kind, status, where, csv_path, repair, sql) -> None:
     click.echo(render(df, known_kind))
     counts = df["status"].value_counts()
     click.echo(f"{len(df)} runs ({', '.join(f'{k}: {counts[k]}' for k in counts.index)}) in {store_dir}")
+
+
+def _merge(target, sources) -> None:
+    """``db merge``: every source checked before anything is written (one line, exit 2 for a
+    missing or foreign store), then merged in order; one summary line per source."""
+    from ..errors import InputError
+    target.check_location()
+    for src in sources:
+        src.check_location()
+        if not src.exists():
+            raise InputError(f"--from: no run store at {src.root}")
+        if src.root.resolve() == target.root.resolve():
+            raise InputError(f"--from: {src.root} is the target store itself (--store)")
+        src.require_current()
+    for src in sources:
+        try:
+            rep = target.merge(src)
+        except OSError as exc:     # a full or read-only disk: every run copied so far is complete
+            click.echo(f"Error: cannot write into {target.root} while merging {src.root}: {exc.strerror or exc} "
+                       f"({exc.filename or target.root}); the runs copied before it are complete, "
+                       f"a rerun copies the rest", err=True)
+            sys.exit(1)
+        for line in rep.skipped:
+            click.echo(f"warning: {src.root}: skipped {line}", err=True)
+        kinds = ", ".join(f"{k}: {v}" for k, v in sorted(rep.copied.items())) or "none"
+        click.echo(f"merged {src.root} into {target.root}: {rep.total} runs copied ({kinds}; {rep.replaced} "
+                   f"replacing failed runs), {rep.kept} already there, {len(rep.skipped)} incomplete skipped; "
+                   f"{rep.trajectories} trajectories, {rep.checkpoints} checkpoints, {rep.sweeps} sweep records")
 
 
 def _write_csv(df, csv_path: str, what: str) -> None:

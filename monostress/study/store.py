@@ -239,6 +239,27 @@ class MigrationReport:
         return sum(self.runs.values())
 
 
+@dataclass
+class MergeReport:
+    """What :meth:`RunStore.merge` did: runs copied per kind (``replaced``: a failed run of the
+    target replaced by the source's ok run), runs left as they were because the target already
+    had them (``kept``), the source's incomplete entries skipped (one line each), and the
+    trajectories, checkpoints and sweep records copied."""
+
+    source: Path
+    copied: dict[str, int] = field(default_factory=dict)
+    replaced: int = 0
+    kept: int = 0
+    skipped: list[str] = field(default_factory=list)
+    trajectories: int = 0
+    checkpoints: int = 0
+    sweeps: int = 0
+
+    @property
+    def total(self) -> int:
+        return sum(self.copied.values())
+
+
 def _fsync(path: Path) -> None:
     try:
         fd = os.open(path, os.O_RDONLY)
@@ -1085,6 +1106,74 @@ class RunStore:
             report.runs[kind] = report.runs.get(kind, 0) + 1
         _fsync(kdir)
 
+    # ---- merging -----------------------------------------------------------------------------
+    def merge(self, source: RunStore) -> MergeReport:
+        """Copy the complete runs of ``source`` (another store of the current layout; read only)
+        into this one, under this store's lock, each written as :meth:`write_run` writes (its
+        files conformed to this store's dataset schemas, tables first, summary last, with a new
+        write token), so that a kill at any point leaves every run either absent or complete.
+        A run this store has as ok is kept; a failed one is replaced by the source's ok run;
+        a source entry that is not a complete run is skipped (and named). With each copied run
+        its trajectory (``trajectories/<kind>/<run_id>.gsd``) comes along; the checkpoint of a
+        run that neither store has complete (a run under way elsewhere, to be resumed here) is
+        copied if this store has none; sweep records (``sweeps/``) this store lacks are copied.
+        Rerunning is harmless: what is here already is kept."""
+        source.check_location()
+        if not source.exists():
+            raise InputError(f"--from: no run store at {source.root}")
+        if source.root.resolve() == self.root.resolve():
+            raise InputError(f"--from: {source.root} is the target store itself")
+        source.require_current()
+        report = MergeReport(source.root)
+        with self.lock():
+            self.recover()
+            for kind in source.kinds():
+                good, problems = source._scan(kind, level="deep")      # every file read in full
+                report.skipped += [str(pr) for pr in problems if pr.entry]
+                have = self.existing(kind) if kind in self.kinds() else {}
+                for e, summary in good:
+                    there = have.get(e.run_id)
+                    if there == "ok" or (there == "failed" and e.status == "failed"):
+                        report.kept += 1
+                        continue
+                    self._copy_run(e, summary)
+                    report.copied[kind] = report.copied.get(kind, 0) + 1
+                    report.replaced += there == "failed"
+                    report.trajectories += _copy_file(source.root / "trajectories" / kind / f"{e.run_id}.gsd",
+                                                      self.root / "trajectories" / kind / f"{e.run_id}.gsd",
+                                                      replace=True)
+            ckroot = source.root / "checkpoints"
+            for kdir in sorted(p for p in ckroot.iterdir() if p.is_dir()) if ckroot.is_dir() else []:
+                kind = kdir.name
+                done = ({rid for rid, st in self.existing(kind).items() if st == "ok"}
+                        if kind in self.kinds() else set())
+                for ck in sorted(kdir.glob("*.npz")):
+                    rid = ck.stem
+                    if rid in done or not re.fullmatch(r"[0-9a-f]{32}", rid):
+                        continue
+                    if _copy_file(ck, self.root / "checkpoints" / kind / ck.name, replace=False):
+                        report.checkpoints += 1
+                        report.trajectories += _copy_file(source.root / "trajectories" / kind / f"{rid}.gsd",
+                                                          self.root / "trajectories" / kind / f"{rid}.gsd",
+                                                          replace=False)
+            for sw in source.sweeps():
+                report.sweeps += _copy_file(sw, self.sweeps_dir / sw.name, replace=False)
+        return report
+
+    def _copy_run(self, e: Entry, summary: pa.Table) -> None:
+        """Write the source entry ``e`` (complete; ``summary`` its summary table) into this store
+        (:meth:`merge`)."""
+        files = {SUMMARY: summary}
+        for name in e.tables:
+            files[name] = pq.read_table(e.table_path(name))
+        for name, table in list(files.items()):
+            plain = table.replace_schema_metadata(None)
+            files[name] = _conform(plain, self._dataset_schema(e.kind, name, plain.schema, None))
+        token = secrets.token_hex(8)
+        self._commit(e.kind, e.run_id, _stamped(files, token, e.status), token)
+        for name in files:
+            self._note_written(e.kind, name)
+
     # ---- writing -----------------------------------------------------------------------------
     def write_run(self, rec: RunRecord, kind: Kind | None = None) -> Path:
         """Write one run atomically (module docstring), replacing any stored run of the same run
@@ -1707,6 +1796,23 @@ def _arrow_type(v: Any) -> pa.DataType:
     if isinstance(v, str):
         return pa.string()
     raise TypeError(f"unsupported parameter value {v!r}")
+
+
+def _copy_file(src: Path, dst: Path, *, replace: bool) -> int:
+    """Copy ``src`` to ``dst`` through a hidden temporary name in ``dst``'s directory (flushed,
+    then renamed): 1 if copied, 0 if ``src`` is missing or ``dst`` exists and ``replace`` is
+    false."""
+    if not src.is_file() or (dst.exists() and not replace):
+        return 0
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dst.parent / f".tmp-{secrets.token_hex(8)}-{dst.name}"
+    try:
+        shutil.copyfile(src, tmp)
+        _fsync(tmp)
+        os.replace(tmp, dst)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return 1
 
 
 def _conform(table: pa.Table, schema: pa.Schema) -> pa.Table:
