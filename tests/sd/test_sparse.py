@@ -91,6 +91,7 @@ def coo_assembly(n, i, j, blocks, layout):
     return mat
 
 
+@pytest.mark.kernels
 @pytest.mark.parametrize("layout", ["blocks", "particles"])
 def test_the_compiled_csr_assembly_equals_the_coo_route(layout):
     """Same pattern (row pointers and sorted column indices), same values to rounding: pairs that
