@@ -29,11 +29,12 @@ from ..atomic import atomic_path
                    "runs) and say what was moved.")
 @click.option("--from", "sources", multiple=True, type=click.Path(file_okay=False), metavar="STORE",
               help="With merge: a store whose complete runs to copy into --store (repeatable).")
+@click.option("--dry-run", is_flag=True, help="With merge: say what would be copied; write nothing.")
 @click.option("--sql", "sql", metavar="QUERY",
               help="Run a DuckDB query over the store (views <kind>_summary, <kind>_<table>, e.g. sd_summary, "
                    "sd_blocks: the complete runs) and print the result (or write it with --csv). Needs the "
                    "extra: pip install 'monostress[sql]'.")
-def db(action, store_dir, kind, status, where, csv_path, repair, sources, sql) -> None:
+def db(action, store_dir, kind, status, where, csv_path, repair, sources, dry_run, sql) -> None:
     """List the runs of the store: run id prefix, kind, status, parameters, headline results.
 
     Runs whose files are unreadable or incomplete are skipped, each with one warning line.
@@ -48,7 +49,7 @@ def db(action, store_dir, kind, status, where, csv_path, repair, sources, sql) -
     to the current one (<kind>/<table>/<run_id>.parquet); safe to interrupt and rerun.
 
     \b
-    monostress db merge --from STORE [--from STORE ...]: copy the complete runs of other stores
+    monostress db merge --from STORE [--from STORE ...] [--dry-run]: copy the complete runs of other stores
     (made on other machines, say) into --store, each written atomically with this store's schema;
     a run --store has as ok is kept, a failed one is replaced by an ok one; trajectories, the
     checkpoints of runs under way and sweep records come along. Rerunning copies nothing twice.
@@ -62,14 +63,14 @@ def db(action, store_dir, kind, status, where, csv_path, repair, sources, sql) -
     from ..study.query import apply_where, check_where
     from ..study.store import known_kind
 
-    if sources and action != "merge":
-        raise click.UsageError("'--from' goes with 'db merge'")
+    if (sources or dry_run) and action != "merge":
+        raise click.UsageError(f"'{'--from' if sources else '--dry-run'}' goes with 'db merge'")
     if action == "merge":
         if kind or status or where or csv_path or sql or repair:
             raise click.UsageError("'db merge' takes only --store and --from")
         if not sources:
             raise click.UsageError("'db merge' needs at least one --from STORE")
-        _merge(RunStore(store_dir), [RunStore(src) for src in sources])
+        _merge(RunStore(store_dir), [RunStore(src) for src in sources], dry_run)
         return
     if action == "check":
         if kind or status or where or csv_path or sql:
@@ -114,7 +115,7 @@ def db(action, store_dir, kind, status, where, csv_path, repair, sources, sql) -
     click.echo(f"{len(df)} runs ({', '.join(f'{k}: {counts[k]}' for k in counts.index)}) in {store_dir}")
 
 
-def _merge(target, sources) -> None:
+def _merge(target, sources, dry_run: bool = False) -> None:
     """``db merge``: every source checked before anything is written (one line, exit 2 for a
     missing or foreign store), then merged in order; one summary line per source."""
     from ..errors import InputError
@@ -128,7 +129,7 @@ def _merge(target, sources) -> None:
         src.require_current()
     for src in sources:
         try:
-            rep = target.merge(src)
+            rep = target.merge(src, dry_run=dry_run)
         except OSError as exc:     # a full or read-only disk: every run copied so far is complete
             click.echo(f"Error: cannot write into {target.root} while merging {src.root}: {exc.strerror or exc} "
                        f"({exc.filename or target.root}); the runs copied before it are complete, "
@@ -137,7 +138,8 @@ def _merge(target, sources) -> None:
         for line in rep.skipped:
             click.echo(f"warning: {src.root}: skipped {line}", err=True)
         kinds = ", ".join(f"{k}: {v}" for k, v in sorted(rep.copied.items())) or "none"
-        click.echo(f"merged {src.root} into {target.root}: {rep.total} runs copied ({kinds}; {rep.replaced} "
+        verb, copied = ("would merge", "would be copied") if dry_run else ("merged", "copied")
+        click.echo(f"{verb} {src.root} into {target.root}: {rep.total} runs {copied} ({kinds}; {rep.replaced} "
                    f"replacing failed runs), {rep.kept} already there, {len(rep.skipped)} incomplete skipped; "
                    f"{rep.trajectories} trajectories, {rep.checkpoints} checkpoints, {rep.sweeps} sweep records")
 

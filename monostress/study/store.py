@@ -55,6 +55,7 @@ they stop with one line saying to run ``monostress db migrate``.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -254,6 +255,7 @@ class MergeReport:
     trajectories: int = 0
     checkpoints: int = 0
     sweeps: int = 0
+    ok_after: dict[str, set] = field(default_factory=dict, repr=False)   # kind -> ok run ids after the merge
 
     @property
     def total(self) -> int:
@@ -1107,7 +1109,7 @@ class RunStore:
         _fsync(kdir)
 
     # ---- merging -----------------------------------------------------------------------------
-    def merge(self, source: RunStore) -> MergeReport:
+    def merge(self, source: RunStore, *, dry_run: bool = False) -> MergeReport:
         """Copy the complete runs of ``source`` (another store of the current layout; read only)
         into this one, under this store's lock, each written as :meth:`write_run` writes (its
         files conformed to this store's dataset schemas, tables first, summary last, with a new
@@ -1117,7 +1119,8 @@ class RunStore:
         its trajectory (``trajectories/<kind>/<run_id>.gsd``) comes along; the checkpoint of a
         run that neither store has complete (a run under way elsewhere, to be resumed here) is
         copied if this store has none; sweep records (``sweeps/``) this store lacks are copied.
-        Rerunning is harmless: what is here already is kept."""
+        Rerunning is harmless: what is here already is kept. ``dry_run``: the same report, with
+        nothing written (not even this store's directory) and no lock taken."""
         source.check_location()
         if not source.exists():
             raise InputError(f"--from: no run store at {source.root}")
@@ -1125,39 +1128,46 @@ class RunStore:
             raise InputError(f"--from: {source.root} is the target store itself")
         source.require_current()
         report = MergeReport(source.root)
-        with self.lock():
-            self.recover()
+        with (contextlib.nullcontext() if dry_run else self.lock()):
+            if not dry_run:
+                self.recover()
+            self_kinds = self.kinds() if self.exists() else []
             for kind in source.kinds():
                 good, problems = source._scan(kind, level="deep")      # every file read in full
                 report.skipped += [str(pr) for pr in problems if pr.entry]
-                have = self.existing(kind) if kind in self.kinds() else {}
+                have = self.existing(kind) if kind in self_kinds else {}
+                copied = set()
                 for e, summary in good:
                     there = have.get(e.run_id)
                     if there == "ok" or (there == "failed" and e.status == "failed"):
                         report.kept += 1
                         continue
-                    self._copy_run(e, summary)
+                    if not dry_run:
+                        self._copy_run(e, summary)
+                    copied.add(e.run_id)
                     report.copied[kind] = report.copied.get(kind, 0) + 1
                     report.replaced += there == "failed"
                     report.trajectories += _copy_file(source.root / "trajectories" / kind / f"{e.run_id}.gsd",
                                                       self.root / "trajectories" / kind / f"{e.run_id}.gsd",
-                                                      replace=True)
+                                                      replace=True, dry_run=dry_run)
+                report.ok_after[kind] = {rid for rid, st in have.items() if st == "ok"} | {
+                    e.run_id for e, _ in good if e.run_id in copied and e.status == "ok"}
             ckroot = source.root / "checkpoints"
             for kdir in sorted(p for p in ckroot.iterdir() if p.is_dir()) if ckroot.is_dir() else []:
                 kind = kdir.name
-                done = ({rid for rid, st in self.existing(kind).items() if st == "ok"}
-                        if kind in self.kinds() else set())
+                done = report.ok_after.get(kind) or ({rid for rid, st in self.existing(kind).items() if st == "ok"}
+                                                     if kind in self_kinds else set())
                 for ck in sorted(kdir.glob("*.npz")):
                     rid = ck.stem
                     if rid in done or not re.fullmatch(r"[0-9a-f]{32}", rid):
                         continue
-                    if _copy_file(ck, self.root / "checkpoints" / kind / ck.name, replace=False):
+                    if _copy_file(ck, self.root / "checkpoints" / kind / ck.name, replace=False, dry_run=dry_run):
                         report.checkpoints += 1
                         report.trajectories += _copy_file(source.root / "trajectories" / kind / f"{rid}.gsd",
                                                           self.root / "trajectories" / kind / f"{rid}.gsd",
-                                                          replace=False)
+                                                          replace=False, dry_run=dry_run)
             for sw in source.sweeps():
-                report.sweeps += _copy_file(sw, self.sweeps_dir / sw.name, replace=False)
+                report.sweeps += _copy_file(sw, self.sweeps_dir / sw.name, replace=False, dry_run=dry_run)
         return report
 
     def _copy_run(self, e: Entry, summary: pa.Table) -> None:
@@ -1798,12 +1808,14 @@ def _arrow_type(v: Any) -> pa.DataType:
     raise TypeError(f"unsupported parameter value {v!r}")
 
 
-def _copy_file(src: Path, dst: Path, *, replace: bool) -> int:
+def _copy_file(src: Path, dst: Path, *, replace: bool, dry_run: bool = False) -> int:
     """Copy ``src`` to ``dst`` through a hidden temporary name in ``dst``'s directory (flushed,
-    then renamed): 1 if copied, 0 if ``src`` is missing or ``dst`` exists and ``replace`` is
-    false."""
+    then renamed): 1 if copied (``dry_run``: if it would be), 0 if ``src`` is missing or ``dst``
+    exists and ``replace`` is false."""
     if not src.is_file() or (dst.exists() and not replace):
         return 0
+    if dry_run:
+        return 1
     dst.parent.mkdir(parents=True, exist_ok=True)
     tmp = dst.parent / f".tmp-{secrets.token_hex(8)}-{dst.name}"
     try:

@@ -165,3 +165,23 @@ def test_a_merge_that_fails_midway_leaves_complete_runs_only_and_the_rerun_finis
     assert len(read_runs(a.root, kind="toy")) == 1 and a.check().clean
     rep = a.merge(b)
     assert rep.total == 2 and rep.kept == 1 and len(read_runs(a.root, kind="toy")) == 3
+
+
+def test_a_dry_run_reports_what_a_merge_does_and_writes_nothing(tmp_path):
+    a, b = RunStore(tmp_path / "a"), RunStore(tmp_path / "b")
+    toy = get_kind("toy")
+    b.write_run(record(0.01, 0.0), toy)
+    b.write_run(record(0.02, 0.0), toy)
+    ck = b.root / "checkpoints" / "toy"
+    ck.mkdir(parents=True)
+    (ck / f"{'2' * 32}.npz").write_bytes(b"state")
+    dry = a.merge(b, dry_run=True)
+    assert not a.root.exists()                           # not even the directory
+    real = a.merge(b)
+    assert (dry.copied, dry.kept, dry.checkpoints, dry.sweeps) == (real.copied, real.kept, real.checkpoints,
+                                                                  real.sweeps)
+    again = a.merge(b, dry_run=True)
+    assert again.total == 0 and again.kept == 2 and again.checkpoints == 0
+    r = invoke("merge", "--store", tmp_path / "c", "--from", b.root, "--dry-run")
+    assert r.exit_code == 0 and "would merge" in r.output and "2 runs would be copied" in r.output
+    assert not (tmp_path / "c").exists()
