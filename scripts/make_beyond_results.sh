@@ -46,7 +46,7 @@ SWEEPS="$SWEEPS dense_start:100"
 # the nu = 10 runs of dense_z1e-3_nu10_s1_a with under-relaxed contact solves (do failed solves bias eta?)
 SWEEPS="$SWEEPS dense_relax:100"
 # c = 0.72 and 0.74 from the disordered start over 60 strain units (the ordered state's eta)
-SWEEPS="$SWEEPS dense_long:100"
+SWEEPS="$SWEEPS dense_long_a:100 dense_long_b:100"
 
 if [ "$FIGURES_ONLY" = 0 ]; then
     "$MS" sweep configs/tradeoff_dense.toml --store results/tradeoff_dense -j "$JOBS" \
