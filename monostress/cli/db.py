@@ -118,15 +118,8 @@ def db(action, store_dir, kind, status, where, csv_path, repair, sources, dry_ru
 def _merge(target, sources, dry_run: bool = False) -> None:
     """``db merge``: every source checked before anything is written (one line, exit 2 for a
     missing or foreign store), then merged in order; one summary line per source."""
-    from ..errors import InputError
-    target.check_location()
     for src in sources:
-        src.check_location()
-        if not src.exists():
-            raise InputError(f"--from: no run store at {src.root}")
-        if src.root.resolve() == target.root.resolve():
-            raise InputError(f"--from: {src.root} is the target store itself (--store)")
-        src.require_current()
+        target.check_merge_source(src)
     for src in sources:
         try:
             rep = target.merge(src, dry_run=dry_run)

@@ -1121,12 +1121,7 @@ class RunStore:
         copied if this store has none; sweep records (``sweeps/``) this store lacks are copied.
         Rerunning is harmless: what is here already is kept. ``dry_run``: the same report, with
         nothing written (not even this store's directory) and no lock taken."""
-        source.check_location()
-        if not source.exists():
-            raise InputError(f"--from: no run store at {source.root}")
-        if source.root.resolve() == self.root.resolve():
-            raise InputError(f"--from: {source.root} is the target store itself")
-        source.require_current()
+        self.check_merge_source(source)
         report = MergeReport(source.root)
         with (contextlib.nullcontext() if dry_run else self.lock()):
             if not dry_run:
@@ -1169,6 +1164,17 @@ class RunStore:
             for sw in source.sweeps():
                 report.sweeps += _copy_file(sw, self.sweeps_dir / sw.name, replace=False, dry_run=dry_run)
         return report
+
+    def check_merge_source(self, source: RunStore) -> None:
+        """:class:`InputError` (one line) unless ``source`` is a store of the current layout other
+        than this one: what :meth:`merge` checks before it writes anything."""
+        self.check_location()
+        source.check_location()
+        if not source.exists():
+            raise InputError(f"--from: no run store at {source.root}")
+        if source.root.resolve() == self.root.resolve():
+            raise InputError(f"--from: {source.root} is the target store itself (--store)")
+        source.require_current()
 
     def _copy_run(self, e: Entry, summary: pa.Table) -> None:
         """Write the source entry ``e`` (complete; ``summary`` its summary table) into this store
