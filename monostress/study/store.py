@@ -1118,7 +1118,8 @@ class RunStore:
         a source entry that is not a complete run is skipped (and named). With each copied run
         its trajectory (``trajectories/<kind>/<run_id>.gsd``) comes along; the checkpoint of a
         run that neither store has complete (a run under way elsewhere, to be resumed here) is
-        copied if this store has none; sweep records (``sweeps/``) this store lacks are copied.
+        copied if this store has none or an older one (file modification time); sweep records
+        (``sweeps/``) this store lacks are copied.
         Rerunning is harmless: what is here already is kept. ``dry_run``: the same report, with
         nothing written (not even this store's directory) and no lock taken."""
         self.check_merge_source(source)
@@ -1156,11 +1157,13 @@ class RunStore:
                     rid = ck.stem
                     if rid in done or not re.fullmatch(r"[0-9a-f]{32}", rid):
                         continue
-                    if _copy_file(ck, self.root / "checkpoints" / kind / ck.name, replace=False, dry_run=dry_run):
+                    mine = self.root / "checkpoints" / kind / ck.name
+                    newer = mine.exists() and ck.stat().st_mtime_ns > mine.stat().st_mtime_ns
+                    if _copy_file(ck, mine, replace=newer, dry_run=dry_run):
                         report.checkpoints += 1
                         report.trajectories += _copy_file(source.root / "trajectories" / kind / f"{rid}.gsd",
                                                           self.root / "trajectories" / kind / f"{rid}.gsd",
-                                                          replace=False, dry_run=dry_run)
+                                                          replace=newer, dry_run=dry_run)
             for sw in source.sweeps():
                 report.sweeps += _copy_file(sw, self.sweeps_dir / sw.name, replace=False, dry_run=dry_run)
         return report

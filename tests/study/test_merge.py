@@ -112,11 +112,15 @@ def test_the_checkpoint_of_a_run_under_way_comes_along_unless_the_run_is_done_he
     assert rep.checkpoints == 1
     assert (a.root / "checkpoints" / "toy" / f"{under_way}.npz").read_bytes() == b"state"
     assert not (a.root / "checkpoints" / "toy" / f"{finished}.npz").exists()
-    # the target's own checkpoint of a run is not overwritten
-    (ck / f"{under_way}.npz").write_bytes(b"newer elsewhere")
-    (a.root / "checkpoints" / "toy" / f"{under_way}.npz").write_bytes(b"mine")
-    assert a.merge(b).checkpoints == 0
-    assert (a.root / "checkpoints" / "toy" / f"{under_way}.npz").read_bytes() == b"mine"
+    # a newer checkpoint elsewhere replaces this store's; a newer one here is kept
+    import os
+    here = a.root / "checkpoints" / "toy" / f"{under_way}.npz"
+    (ck / f"{under_way}.npz").write_bytes(b"further elsewhere")
+    os.utime(here, ns=(1, 1))
+    assert a.merge(b).checkpoints == 1 and here.read_bytes() == b"further elsewhere"
+    here.write_bytes(b"mine, resumed here")
+    os.utime(ck / f"{under_way}.npz", ns=(1, 1))
+    assert a.merge(b).checkpoints == 0 and here.read_bytes() == b"mine, resumed here"
 
 
 def test_db_merge_command_line(tmp_path, monkeypatch, capsys):
