@@ -1116,7 +1116,8 @@ class RunStore:
         write token), so that a kill at any point leaves every run either absent or complete.
         A run this store has as ok is kept; a failed one is replaced by the source's ok run;
         a source entry that is not a complete run is skipped (and named). With each copied run
-        its trajectory (``trajectories/<kind>/<run_id>.gsd``) comes along; the checkpoint of a
+        its trajectory (``trajectories/<kind>/<run_id>.gsd``) comes along, and this store's
+        checkpoint of it, if any, is removed (as a sweep removes it when the run ends); the checkpoint of a
         run that neither store has complete (a run under way elsewhere, to be resumed here) is
         copied if this store has none or an older one (file modification time); sweep records
         (``sweeps/``) this store lacks are copied.
@@ -1140,6 +1141,8 @@ class RunStore:
                         continue
                     if not dry_run:
                         self._copy_run(e, summary)
+                        if e.status == "ok":      # as a sweep does when a run finishes
+                            (self.root / "checkpoints" / kind / f"{e.run_id}.npz").unlink(missing_ok=True)
                     copied.add(e.run_id)
                     report.copied[kind] = report.copied.get(kind, 0) + 1
                     report.replaced += there == "failed"

@@ -101,7 +101,10 @@ def test_the_checkpoint_of_a_run_under_way_comes_along_unless_the_run_is_done_he
     toy = get_kind("toy")
     done = record(0.01, 0.0)
     a.write_run(done, toy)
-    b.write_run(record(0.02, 0.0), toy)
+    arriving = record(0.02, 0.0)
+    b.write_run(arriving, toy)
+    (a.root / "checkpoints" / "toy").mkdir(parents=True)
+    (a.root / "checkpoints" / "toy" / f"{arriving.run_id}.npz").write_bytes(b"run half done here")
     ck = b.root / "checkpoints" / "toy"
     ck.mkdir(parents=True)
     under_way, finished = "1" * 32, done.run_id
@@ -111,6 +114,7 @@ def test_the_checkpoint_of_a_run_under_way_comes_along_unless_the_run_is_done_he
     rep = a.merge(b)
     assert rep.checkpoints == 1
     assert (a.root / "checkpoints" / "toy" / f"{under_way}.npz").read_bytes() == b"state"
+    assert not (a.root / "checkpoints" / "toy" / f"{arriving.run_id}.npz").exists()   # the run arrived complete
     assert not (a.root / "checkpoints" / "toy" / f"{finished}.npz").exists()
     # a newer checkpoint elsewhere replaces this store's; a newer one here is kept
     import os
