@@ -259,7 +259,8 @@ def test_no_runs_is_one_line_and_exit_2(tmp_path):
 
 CONFIGS = {"finite_size_small": 32, "finite_size_400": 8, "finite_size_1600_a": 2, "finite_size_1600_b": 2,
            "dense": 60, "clusters_1024": 4, "clusters_1024_dense_a": 2, "clusters_1024_dense_b": 1,
-           "tradeoff_dense": 72, "n1_knobs": 12, "dense_start": 2, "dense_relax": 2, "dense_long_a": 1, "dense_long_b": 1,
+           "tradeoff_dense": 72, "n1_knobs": 12, "dense_start": 2, "dense_relax": 2,
+           "dense_long_a": 1, "dense_long_b": 1,
            **{f"dense_z{z}_nu0_s{s}": 5 for z in ("1e-3", "1e-2") for s in (1, 2)},
            **{f"dense_z{z}_nu{nu}_s{s}_{part}": size for z in ("1e-3", "1e-2") for nu in ("0.5", "10") for s in (1, 2)
               for part, size in (("a", 2), ("b", 2), ("c", 1))}}
