@@ -4,7 +4,7 @@ on the lubrication blocks of the benchmark configurations (docs/sd_scale_solve.m
 
     python benchmarks/bench_assembly.py [--sizes 400,1024,4096]
 
-One core, one process, process CPU time, best of three rounds of ten; checks that both give the
+One core, one process, wall time of the best of five rounds of twenty (``bench_sd.best``); checks that both give the
 same pattern and values to 1e-15.
 """
 
@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 from pathlib import Path
 
 for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
@@ -22,22 +21,12 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "benchmarks"), str(ROOT)]
 import numpy as np  # noqa: E402
+from bench_sd import best  # noqa: E402
 from bench_sparse import GAMMA, configuration  # noqa: E402
 
 from monostress.sd import sparse  # noqa: E402
 from monostress.sd.nearfield import find_pairs, lubrication  # noqa: E402
 from tests.sd.test_sparse import coo_assembly  # noqa: E402
-
-
-def best(f, rounds=3, number=10):
-    f()
-    out = []
-    for _ in range(rounds):
-        t = time.process_time()
-        for _ in range(number):
-            f()
-        out.append((time.process_time() - t) / number)
-    return min(out)
 
 
 def main() -> int:
