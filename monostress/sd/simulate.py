@@ -107,12 +107,18 @@ class Model:
         self.lagged = settings.contact == "lagged"
         self._h = settings.dt       # length of the (sub)step being taken (lagged contacts)
         self._base = None           # lagged: the candidate contacts at the start of that (sub)step
+        # the system (near field, factorisation, shear solve) of the latest (sub)step's start
+        # configuration: a step split after an overlapping stage starts its first half there again
+        self._start_key = None
+        self._start_system = None
+        self._at_start = False
 
     def begin_substep(self, h: float) -> None:
         """Called before every RK4 (sub)step of length ``h`` (halved steps included): the lagged
         contact method takes the gaps of the configuration it starts from."""
         self._h = h
         self._base = None
+        self._at_start = True
 
     def new_step(self) -> None:
         """Called before each time step: with ``far_field_every = k``, the first evaluation of
@@ -120,11 +126,24 @@ class Model:
         if self.far_every == 0 or self._step % self.far_every == 0:
             self._far = None
         self._step += 1
+        self._start_key = self._start_system = None
 
     def __call__(self, pos: np.ndarray, gamma: float, parts: bool = False) -> Evaluation:
         s = self.s
         g = reset_strain(gamma)
-        if self.solver == "iterative":
+        key = None
+        if self._at_start:
+            self._at_start = False
+            key = (np.asarray(pos, dtype=float).tobytes(), g)
+        reuse = key is not None and key == self._start_key
+        if reuse:
+            # the first stage of a halved step is the configuration of the step it halves, whose
+            # system (near field, factorisation, far field, shear solve) depends on neither the
+            # step length nor the contact forces: only the contact solve is done again
+            system = self._start_system
+            if self.solver == "iterative":
+                self.warm = system.warm_start
+        elif self.solver == "iterative":
             system = IterativeSystem(pos, self.box, g, far_field=s.far_field, lub_cutoff=s.lub_cutoff,
                                      tol=s.ewald_tol, shear_rate=self.shear_rate, far=self._far, operator="fast",
                                      solver_tol=s.solver_tol, x0=self.warm,
@@ -134,6 +153,10 @@ class Model:
             setup = ewald_setup(self.box, g, s.ewald_tol) if s.far_field == "ewald" and self._far is None else None
             system = System(pos, self.box, g, far_field=s.far_field, lub_cutoff=s.lub_cutoff,
                             tol=s.ewald_tol, setup=setup, shear_rate=self.shear_rate, far=self._far)
+        if key is not None and not reuse:
+            self._start_key, self._start_system = key, system
+        log = getattr(system, "log", None)
+        done = log.solves if reuse and log is not None else 0      # solves counted already
         if self.far_every:
             self._far = system.far
         # the contact candidates are among the lubricated pairs unless the reach exceeds the cut-off
@@ -152,7 +175,7 @@ class Model:
         self.contact_log.add(sol)
         res = result(system, pos, self.box, sol.force, sol.dipole, parts=parts)
         if self.solver == "iterative" and s.far_field == "ewald":
-            self.solver_log.add(system.log.iterations)
+            self.solver_log.add(system.log.iterations[done:])
         r = system.pairs[2]
         gaps = np.hypot(r[:, 0], r[:, 1]) - 2.0
         return Evaluation(res.u, res.eta, res.n1, res.n2, sol.active, int(np.count_nonzero(sol.sticking(self.nu))),

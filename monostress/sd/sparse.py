@@ -9,9 +9,9 @@ by a sparse direct factorisation (docs/sd_scale_solve.md).
   (one particle in several pairs: its entries summed in place, pairs in order).
 * :class:`NearField` -- that matrix split into the four blocks L_FU, L_FE, L_SU, L_SE of the
   ``"blocks"`` layout (velocity part [:3N], strain part [3N:]), and the pair list.
-* :class:`SparseFactor` -- sparse LU (SuperLU, symmetric mode: a minimum-degree ordering of
-  A + A^T and diagonal pivots, i.e. an LDL^T-like factorisation of an SPD matrix; scipy has no
-  sparse Cholesky) of a square sparse matrix; ``solve`` for one or several right-hand sides.
+* :class:`SparseFactor` -- sparse LDL^T of a symmetric matrix (QDLDL with an approximate
+  minimum-degree ordering; scipy has no sparse Cholesky); ``solve`` for one or several
+  right-hand sides.
 * :class:`LubricationSystem` -- the ``far_field = "none"`` resistance problem
   (R = R_self + L) with the interface of :class:`.solve.System` that :mod:`.contact` and
   :func:`.solve.result` use (``n``, ``shear_rate``, ``pairs``, ``v_shear``, ``response``,
@@ -30,8 +30,8 @@ import warnings
 
 import numba
 import numpy as np
+import qdldl
 import scipy.sparse as sp
-from scipy.sparse.linalg import splu
 
 from .. import _kernel_cache
 from ..errors import InputError
@@ -187,76 +187,72 @@ class NearField:
 
 
 @numba.njit(cache=True)
-def _lu_solve(lp, li, lx, up, ui, ux, perm_r, perm_c, b, out):
-    """out = A^-1 b for the SuperLU factors Pr A Pc = L U (CSC L with unit diagonal, CSC U; row
-    indices in any order), b and out (m, q) row-major: every column in one sweep of the factors.
-    (Skipping the zeros of sparse right-hand sides in the forward sweep does not pay: the
-    contact Jacobian's columns fill 74 % of z there at N = 400, c = 0.65, and the gathered loop
-    was 1.4 x slower.)"""
+def _ldl_solve(lp, li, lx, d, perm, b, out):
+    """out = A^-1 b for the factors A[perm][:, perm] = (I + L) D (I + L)^T (L strictly lower, CSC),
+    b and out (m, q) row-major: every column in one sweep of the factors (forward with L, the
+    pivots, backward with L^T). Each column's arithmetic is independent of the others'."""
     m, q = b.shape
     z = np.empty((m, q))
     for i in range(m):
         for c in range(q):
-            z[perm_r[i], c] = b[i, c]
-    for j in range(m):                       # L z = Pr b, column-oriented
+            z[i, c] = b[perm[i], c]
+    for j in range(m):                       # (I + L) z = P b, column-oriented
         for p in range(lp[j], lp[j + 1]):
             i = li[p]
-            if i > j:
-                f = lx[p]
-                for c in range(q):
-                    z[i, c] -= f * z[j, c]
-    for j in range(m - 1, -1, -1):           # U w = z
-        d = 0.0
-        for p in range(up[j], up[j + 1]):
-            if ui[p] == j:
-                d = ux[p]
+            f = lx[p]
+            for c in range(q):
+                z[i, c] -= f * z[j, c]
+    for j in range(m):
         for c in range(q):
-            z[j, c] /= d
-        for p in range(up[j], up[j + 1]):
-            i = ui[p]
-            if i < j:
-                f = ux[p]
-                for c in range(q):
-                    z[i, c] -= f * z[j, c]
-    for i in range(m):                       # x = Pc w
+            z[j, c] /= d[j]
+    for j in range(m - 1, -1, -1):           # (I + L)^T w = z, the same columns read as rows
+        for p in range(lp[j], lp[j + 1]):
+            i = li[p]
+            f = lx[p]
+            for c in range(q):
+                z[j, c] -= f * z[i, c]
+    for i in range(m):                       # x = P^T w
         for c in range(q):
-            out[i, c] = z[perm_c[i], c]
+            out[perm[i], c] = z[i, c]
 
 
 class SparseFactor:
-    """Sparse factorisation of a square (symmetric positive definite) matrix: SuperLU in
-    symmetric mode (minimum-degree ordering of A + A^T, diagonal pivots preferred).
+    """Sparse LDL^T factorisation of a symmetric matrix: QDLDL (the OSQP project's free
+    LDL^T, `qdldl` on PyPI) with an approximate-minimum-degree ordering, A[P][:, P] =
+    (I + L) D (I + L)^T, no pivoting (a symmetric positive definite matrix needs none). Only
+    the upper triangle of ``a`` is read.
 
-    ``solve(b)``: b (m,) or (m, k). A zero or non-finite pivot raises :class:`numpy.linalg.LinAlgError`
-    from SuperLU ("singular"); ``spd`` records whether every pivot of the (symmetric-mode)
-    factor was positive, the sparse counterpart of a successful Cholesky."""
+    ``solve(b)``: b (m,) or (m, k). A structurally or numerically zero pivot raises
+    :class:`numpy.linalg.LinAlgError`; ``spd`` records whether every pivot was positive, the
+    sparse counterpart of a successful Cholesky."""
 
     def __init__(self, a):
         a = sp.csc_matrix(a)
         a.sum_duplicates()
         self.shape = a.shape
-        self.lu = splu(a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                       options={"SymmetricMode": True})
-        d = self.lu.U.diagonal()
-        self.spd = bool(np.all(d > 0.0)) and bool(np.all(self.lu.perm_r == self.lu.perm_c))
-        self.nnz = int(self.lu.L.nnz + self.lu.U.nnz)
-        lo, up = self.lu.L.tocsc(), self.lu.U.tocsc()
-        self._lp, self._li, self._lx = lo.indptr.astype(np.int64), lo.indices.astype(np.int64), lo.data
-        self._up, self._ui, self._ux = up.indptr.astype(np.int64), up.indices.astype(np.int64), up.data
+        try:
+            self._qd = qdldl.Solver(sp.triu(a, format="csc"), upper=True)
+        except RuntimeError as exc:         # QDLDL stops at a zero pivot
+            raise np.linalg.LinAlgError(f"sparse LDL^T: singular matrix ({exc})") from None
+        lo, d, perm = self._qd.factors()
+        if not np.all(np.isfinite(d)) or np.any(d == 0.0):
+            raise np.linalg.LinAlgError("sparse LDL^T: zero or non-finite pivot")
+        self.spd = bool(np.all(d > 0.0))
+        self.nnz = int(lo.nnz + len(d))
+        self._lp, self._li = lo.indptr.astype(np.int64), lo.indices.astype(np.int64)
+        self._lx, self._d, self._perm = lo.data, np.ascontiguousarray(d), perm.astype(np.int64)
 
     def solve(self, b) -> np.ndarray:
         b = np.asarray(b, dtype=float)
         if b.size == 0:
             return np.zeros_like(b)
         if b.ndim == 1:
-            return self.lu.solve(b)
+            return self._qd.solve(b)
         if b.shape[1] <= 2:
             out = np.empty(b.shape)
             for q in range(b.shape[1]):
-                out[:, q] = self.lu.solve(np.ascontiguousarray(b[:, q]))
+                out[:, q] = self._qd.solve(np.ascontiguousarray(b[:, q]))
             return out
-        # several right-hand sides: SuperLU's own multi-column solve is ~100 x slower per column
-        # than one; the numba triangular solves of the same factors sweep all columns at once
         return self.solve_columns(b)
 
     def solve_columns(self, b) -> np.ndarray:
@@ -267,8 +263,7 @@ class SparseFactor:
         b = np.ascontiguousarray(b, dtype=float)
         out = np.empty(b.shape)
         if b.size:
-            _lu_solve(self._lp, self._li, self._lx, self._up, self._ui, self._ux, self.lu.perm_r, self.lu.perm_c,
-                      b, out)
+            _ldl_solve(self._lp, self._li, self._lx, self._d, self._perm, b, out)
         return out
 
 
@@ -313,7 +308,7 @@ class LubricationSystem:
         self._rs_self = rself[self.k:]
         self._fu = SparseFactor(self.near.L_FU + sp.diags(rself[:self.k]))
         if not self._fu.spd:
-            warnings.warn("SD resistance matrix R_FU is not positive definite (overlap?); solved by sparse LU",
+            warnings.warn("SD resistance matrix R_FU is not positive definite (overlap?); solved by sparse LDL^T",
                           RuntimeWarning, stacklevel=2)
         self._shear_force = -(self.near.L_FE @ self.y)
         self.v_shear = self._fu.solve(self._shear_force)

@@ -285,3 +285,50 @@ def test_steps_whose_stages_overlap_are_halved():
 
     with pytest.raises(sim.SimulationError, match="even at dt/32"):
         sim._step(m, always, s0, 0.01, 100.0, 1.0, 7)
+
+
+@pytest.mark.parametrize("solver", ["dense", "iterative"])
+def test_a_halved_step_reuses_the_system_of_its_start(monkeypatch, solver):
+    """After a split the first half step starts where the split step started: its system (near
+    field, factorisation, far field, shear solve) is the one already built there, only the contact
+    solve is done again. Against a model that builds it again: the same trajectory (bit for bit on
+    the dense path, whose system has no warm start; to the solver tolerance on the iterative path,
+    where a rebuilt system starts its shear solve from the latest one), one build fewer per split."""
+    from monostress import fidelity
+    from monostress.sd import spec
+
+    chosen = fidelity.resolve("sd", "fast", {"solver": solver, "solver_tol": 1e-10}, {"c": 0.6})
+    s = spec.SETTINGS.validate({**chosen, "discard": 0.0, "block": 0.2, "save_every": 1})
+    conf = random_configuration(25, 0.6, 2, gap=spec.required_start_gap(1e-3))
+    pos = sim.run(sim.Model(25, 0.6, 1e-3, 0.0, s), conf.pos, 25).final     # contacts formed
+
+    builds = []
+    cls = sim.IterativeSystem if solver == "iterative" else sim.System
+
+    class Counted(cls):
+        def __init__(self, *a, **k):
+            builds.append(1)
+            super().__init__(*a, **k)
+
+    monkeypatch.setattr(sim, cls.__name__, Counted)
+
+    class Rebuilding(sim.Model):
+        def begin_substep(self, h):
+            super().begin_substep(h)
+            self._start_key = None
+
+    outs = []
+    for model in (sim.Model, Rebuilding):
+        builds.clear()
+        out = sim.run(model(25, 0.6, 1e-3, 0.0, s), pos, 40, gamma0=1.0)
+        outs.append((out, len(builds)))
+    (new, n_new), (old, n_old) = outs
+    splits = new.summary["substeps"]
+    assert splits >= 3 and old.summary["substeps"] == splits
+    assert n_old - n_new == splits
+    if solver == "dense":
+        assert np.array_equal(new.final, old.final)
+        assert np.array_equal(new.series["eta"].to_numpy(), old.series["eta"].to_numpy())
+    else:
+        assert np.abs(new.final - old.final).max() < 1e-7
+        np.testing.assert_allclose(new.series["eta"], old.series["eta"], rtol=1e-7)
