@@ -1,7 +1,7 @@
 """Sparse near field and the sparse lubrication-only solve (monostress.sd.sparse) against the dense
 route of monostress.sd.solve (System, lubrication_matrix): the same pairs, the same blocks, a
-different assembly (compiled CSR, sums in another order) and a different factorisation (SuperLU in
-symmetric mode vs LAPACK Cholesky), so agreement to rounding is the test."""
+different assembly (compiled CSR, sums in another order) and a different factorisation (QDLDL's
+sparse LDL^T vs LAPACK Cholesky), so agreement to rounding is the test."""
 
 from __future__ import annotations
 
@@ -176,3 +176,29 @@ def test_close_pair_own_images_and_no_pairs():
     np.testing.assert_array_equal(s.v_shear, 0.0)
     f = np.ones(6)
     np.testing.assert_allclose(s.response(f), [1 / (6 * math.pi)] * 4 + [1 / (8 * math.pi)] * 2, rtol=1e-15)
+
+
+def test_sparse_factor_solves_like_the_dense_solve_and_flags_what_is_not_spd():
+    """SparseFactor (LDL^T with an AMD ordering): one and several right-hand sides against
+    numpy's dense solve, the numba sweep's columns independent of their batch (bit for bit), an
+    indefinite matrix flagged (spd False, still solved), a singular one refused."""
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(3)
+    b = sp.random(60, 60, density=0.05, random_state=4)
+    a = (b @ b.T + sp.eye(60)).tocsc()                   # sparse SPD, a fill-producing pattern
+    f = sps.SparseFactor(a)
+    dense = a.toarray()
+    assert f.spd and f.nnz >= a.nnz // 2
+    x1 = rng.standard_normal(60)
+    xq = rng.standard_normal((60, 7))
+    assert rel(f.solve(x1), np.linalg.solve(dense, x1)) < 1e-12
+    assert rel(f.solve(xq), np.linalg.solve(dense, xq)) < 1e-12
+    assert rel(f.solve(xq[:, :2]), np.linalg.solve(dense, xq[:, :2])) < 1e-12
+    batch = f.solve_columns(xq)
+    assert all(np.array_equal(f.solve_columns(xq[:, [k]])[:, 0], batch[:, k]) for k in range(7))
+    assert f.solve(np.zeros((60, 0))).shape == (60, 0)
+    ind = sps.SparseFactor(sp.csc_matrix(np.diag([2.0, -1.0, 3.0])))
+    assert not ind.spd and np.allclose(ind.solve(np.ones(3)), [0.5, -1.0, 1.0 / 3.0])
+    with pytest.raises(np.linalg.LinAlgError):
+        sps.SparseFactor(sp.csc_matrix(np.diag([1.0, 0.0, 2.0])))
