@@ -72,33 +72,22 @@ def _lu_sweep(lp, li, lx, up, ui, ux, perm_r, perm_c, b, out):
             out[i, c] = z[perm_c[i], c]
 
 
-class SuperLUFactor:
-    """The baseline: ``sparse.SparseFactor`` as it was before QDLDL (same interface)."""
+class SuperLUFactor(sparse.SparseFactor):
+    """The baseline: ``sparse.SparseFactor`` as it was before QDLDL (its ``solve`` is inherited:
+    SuperLU's own solve for one or two columns, the numba sweep below for more)."""
 
     def __init__(self, a):
         a = sp.csc_matrix(a)
         a.sum_duplicates()
         self.shape = a.shape
-        self.lu = splu(a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+        self.lu = self._qd = splu(a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                                  options={"SymmetricMode": True})
         d = self.lu.U.diagonal()
         self.spd = bool(np.all(d > 0.0)) and bool(np.all(self.lu.perm_r == self.lu.perm_c))
         self.nnz = int(self.lu.L.nnz + self.lu.U.nnz)
         lo, up = self.lu.L.tocsc(), self.lu.U.tocsc()
         self._lp, self._li, self._lx = lo.indptr.astype(np.int64), lo.indices.astype(np.int64), lo.data
         self._up, self._ui, self._ux = up.indptr.astype(np.int64), up.indices.astype(np.int64), up.data
-
-    def solve(self, b):
-        b = np.asarray(b, dtype=float)
-        if b.size == 0:
-            return np.zeros_like(b)
-        if b.ndim == 1:
-            return self.lu.solve(b)
-        if b.shape[1] <= 2:
-            out = np.empty(b.shape)
-            for q in range(b.shape[1]):
-                out[:, q] = self.lu.solve(np.ascontiguousarray(b[:, q]))
-            return out
-        return self.solve_columns(b)
 
     def solve_columns(self, b):
         b = np.ascontiguousarray(b, dtype=float)
