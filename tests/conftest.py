@@ -27,6 +27,7 @@ HEAVY = (
     "tests/sd/test_simulate.py::test_checkpoint_resume_is_bit_identical",
     "tests/sd/test_simulate.py::test_contact_methods_keep_the_gap",
     "tests/sd/test_simulate.py::test_same_seed_gives_bit_identical_series",
+    "tests/sd/test_simulate.py::test_a_halved_step_reuses_the_system_of_its_start[iterative]",
     "tests/sd/test_farfield.py::test_symmetric_and_positive_definite",
     "tests/sd/test_farfield.py::test_direct_image_sum_agrees",
     "tests/test_trajectory.py::test_a_simulation_writes_a_trajectory",

@@ -300,7 +300,8 @@ def test_a_halved_step_reuses_the_system_of_its_start(monkeypatch, solver):
     chosen = fidelity.resolve("sd", "fast", {"solver": solver, "solver_tol": 1e-10}, {"c": 0.6})
     s = spec.SETTINGS.validate({**chosen, "discard": 0.0, "block": 0.2, "save_every": 1})
     conf = random_configuration(25, 0.6, 2, gap=spec.required_start_gap(1e-3))
-    pos = sim.run(sim.Model(25, 0.6, 1e-3, 0.0, s), conf.pos, 25).final     # contacts formed
+    warm = spec.SETTINGS.validate({**spec.SETTINGS.as_dict(s), "solver": "dense"})
+    pos = sim.run(sim.Model(25, 0.6, 1e-3, 0.0, warm), conf.pos, 25).final  # contacts formed (dense: cheaper)
 
     builds = []
     cls = sim.IterativeSystem if solver == "iterative" else sim.System
