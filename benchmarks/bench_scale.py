@@ -15,7 +15,9 @@ the chosen preset (``--fidelity``, default ``paper``) and ``solver`` = the path,
 steps from a configuration with touching pairs (hard-disc Monte Carlo, then N/8 disjoint pairs
 moved to gap 1e-3 (1 + 1e-9), as benchmarks/bench_sparse.py builds it); ms per step is the run's
 own ``ms_per_step`` (its first evaluation, which compiles or loads the kernels, is outside the
-timing). Printed: N, path, ms per step, GMRES iterations per solve (mean / max), contacts,
+timing); the process keeps its freed memory as every monostress run does
+(``monostress.study.executor.keep_freed_memory``; ``--system-malloc``: glibc's defaults, the
+baseline). Printed: N, path, ms per step, GMRES iterations per solve (mean / max), contacts,
 peak RSS, then the dense/iterative crossover and the cost exponent of the iterative path
 (least squares of log cost on log N over N >= 256).
 
@@ -44,6 +46,8 @@ from threadpoolctl import threadpool_limits  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_sparse import GAMMA, ZETA, configuration  # noqa: E402
 
+from monostress.study.executor import keep_freed_memory  # noqa: E402
+
 
 def _value(text: str):
     """A ``--set`` value: int, float or string."""
@@ -56,7 +60,7 @@ def _value(text: str):
 
 
 def one(path: str, n: int, c: float, nu: float, steps: int, fidelity: str, far_field: str, solver_tol: float,
-        overrides: dict | None = None):
+        overrides: dict | None = None, keep_heap: bool = True):
     from monostress import fidelity as fid
     from monostress.sd import simulate as sim
     from monostress.sd import spec
@@ -73,6 +77,8 @@ def one(path: str, n: int, c: float, nu: float, steps: int, fidelity: str, far_f
     settings["block"] = 0.5 * steps * dt
     s = spec.SETTINGS.validate(settings)
     pos, _ = configuration(n, c)
+    if keep_heap:
+        keep_freed_memory()
     with threadpool_limits(1):
         out = sim.run(sim.Model(n, c, ZETA, nu, s), pos, steps, gamma0=GAMMA)
     sm = out.summary
@@ -111,12 +117,16 @@ def main() -> int:
     ap.add_argument("--strain", type=float, default=2.0)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override one SD setting of the preset (repeatable), e.g. --set contact=lagged")
+    ap.add_argument("--system-malloc", action="store_true",
+                    help="leave glibc's malloc at its defaults (the baseline of keep_freed_memory, "
+                         "which every monostress run applies)")
     ap.add_argument("--one", help=argparse.SUPPRESS)
     a = ap.parse_args()
     overrides = {k: _value(v) for k, v in (item.split("=", 1) for item in a.set)}
     if a.one:
         path, n = a.one.split(":")
-        print(json.dumps(one(path, int(n), a.c, a.nu, a.steps, a.fidelity, a.far_field, a.solver_tol, overrides)))
+        print(json.dumps(one(path, int(n), a.c, a.nu, a.steps, a.fidelity, a.far_field, a.solver_tol, overrides,
+                             not a.system_malloc)))
         return 0
     if a.equality:
         equality(a.strain)
@@ -133,7 +143,8 @@ def main() -> int:
                 continue
             cmd = [sys.executable, __file__, "--one", f"{path}:{n}", "--c", str(a.c), "--nu", str(a.nu),
                    "--steps", str(a.steps), "--fidelity", a.fidelity, "--far-field", a.far_field,
-                   "--solver-tol", str(a.solver_tol), *(f"--set={item}" for item in a.set)]
+                   "--solver-tol", str(a.solver_tol), *(f"--set={item}" for item in a.set),
+                   *(["--system-malloc"] if a.system_malloc else [])]
             p = subprocess.run(cmd, capture_output=True, text=True)
             if p.returncode != 0:
                 print(f"{n:>5} {path:>9}  failed: {p.stderr.strip().splitlines()[-1:]}")

@@ -60,7 +60,7 @@ import numba
 import numpy as np
 
 from .. import _kernel_cache
-from .nearfield import find_pairs
+from .nearfield import candidate_pairs, find_pairs
 from .spec import COMPLEMENTARITY, CONTACT_METHODS, CONTACT_TOL_PER_SOLVER_TOL  # noqa: F401  (declared with the settings; re-exported)
 
 _kernel_cache.install()   # compiled kernels are reused only while every kernel module is unchanged
@@ -102,10 +102,11 @@ class Contacts:
         return Contacts(self.i[mask], self.j[mask], self.r[mask], self.n[mask], self.tau[mask], self.gap[mask])
 
 
-def candidates(pos, box: float, gamma: float, reach: float) -> Contacts:
+def candidates(pos, box: float, gamma: float, reach: float, among=None) -> Contacts:
     """Pairs (images of the sheared lattice included, a sphere and its own image excluded) with
-    surface gap < ``reach``."""
-    return candidates_among(find_pairs(pos, box, gamma, 2.0 + reach), reach)
+    surface gap < ``reach``; ``among``: candidate pairs for the search
+    (:func:`.nearfield.find_pairs`)."""
+    return candidates_among(find_pairs(pos, box, gamma, 2.0 + reach, among=among), reach)
 
 
 def candidates_among(pairs, reach: float) -> Contacts:
@@ -547,6 +548,10 @@ def _onto_cones(q, nus, p, tangential):
     return q
 
 
+#: Extra reach of the candidate pairs :func:`push_apart` searches once for all its passes.
+PUSH_MARGIN = 0.1
+
+
 def push_apart(pos: np.ndarray, box: float, gamma: float, zeta: float, passes: int = 10):
     """Move every pair closer than the contact gap zeta back to it, symmetrically along the line
     of centres (paper section 3.1.1), repeating while corrections create new overlaps. Returns
@@ -554,16 +559,27 @@ def push_apart(pos: np.ndarray, box: float, gamma: float, zeta: float, passes: i
     pos = np.array(pos, dtype=float, copy=True)
     count = 0
     depth = 0.0
+    among, searched_at = None, None
     for _ in range(passes):
-        ct = candidates(pos, box, gamma, zeta)
+        # one k-d tree for the passes (the same rows, bit for bit, as a new search each pass):
+        # its candidates hold while no sphere has moved PUSH_MARGIN / 2 since
+        if searched_at is None or np.max(np.abs(pos - searched_at)) * math.sqrt(2.0) >= 0.5 * PUSH_MARGIN:
+            among, searched_at = candidate_pairs(pos, box, gamma, 2.0 + zeta + PUSH_MARGIN), pos.copy()
+        ct = candidates(pos, box, gamma, zeta, among=among)
         bad = ct.gap < zeta
         if not np.any(bad):
             break
         ct = ct.subset(bad)
-        depth = max(depth, float(np.max((zeta - ct.gap) / zeta)))
-        count += len(ct)
         # target a hair beyond zeta so that roundoff does not leave the pair just inside
         shift = 0.5 * (zeta * (1.0 + 1e-12) - ct.gap)[:, None] * ct.n
-        np.add.at(pos, ct.i, -shift)
-        np.add.at(pos, ct.j, shift)
+        moved = pos.copy()
+        np.add.at(moved, ct.i, -shift)
+        np.add.at(moved, ct.j, shift)
+        if np.array_equal(moved, pos):
+            # pairs inside by less than the positions' rounding (a shift below half an ulp of
+            # the coordinates): no pass can move them, and repeating it changes nothing
+            break
+        depth = max(depth, float(np.max((zeta - ct.gap) / zeta)))
+        count += len(ct)
+        pos = moved
     return pos, count, depth

@@ -560,7 +560,19 @@ def _candidate_pairs(pos, box, g, cutoff):
     return np.ascontiguousarray(lo[order]), np.ascontiguousarray(hi[order])
 
 
-def find_pairs(positions, box: float, gamma: float, cutoff: float = DEFAULT_CUTOFF):
+def candidate_pairs(positions, box: float, gamma: float, cutoff: float):
+    """A superset of the pairs that :func:`find_pairs` with this ``cutoff`` returns, to hand to
+    it as ``among`` (the k-d tree of :func:`_candidate_pairs`), or None where :func:`find_pairs`
+    tests every pair itself (fewer than :data:`TREE_FROM_N` spheres, or a cut-off too large for
+    the cell). A search ``among`` the candidates of a larger cut-off returns the same rows, bit
+    for bit, as long as no pair's distance has shrunk by more than the difference."""
+    pos = np.ascontiguousarray(positions, dtype=float)
+    if pos.shape[0] < TREE_FROM_N:
+        return None
+    return _candidate_pairs(pos, float(box), reduce_strain(float(gamma)), float(cutoff))
+
+
+def find_pairs(positions, box: float, gamma: float, cutoff: float = DEFAULT_CUTOFF, among=None):
     """Every pair of spheres (periodic images of the Lees-Edwards lattice b1 = (L, 0),
     b2 = (gamma L, L) included) with centre distance < cutoff.
 
@@ -568,7 +580,9 @@ def find_pairs(positions, box: float, gamma: float, cutoff: float = DEFAULT_CUTO
     sphere and its own image (i == j, n != 0) appears once per pair {n, -n}; several images
     of one pair may appear (cut-off above L/2). Order: by (i, j), then image (the rows and
     columns of :mod:`.lattice`; gamma is reduced by :func:`.lattice.reduce_strain`). From
-    :data:`TREE_FROM_N` spheres the candidates come from a k-d tree (:func:`_candidate_pairs`).
+    :data:`TREE_FROM_N` spheres the candidates come from a k-d tree (:func:`_candidate_pairs`),
+    or are ``among`` (:func:`candidate_pairs` of these spheres at the same strain, for a cut-off
+    at least this one plus twice the distance any sphere has moved since).
     """
     pos = np.ascontiguousarray(positions, dtype=float)
     if pos.ndim != 2 or pos.shape[1] != 2:
@@ -580,7 +594,10 @@ def find_pairs(positions, box: float, gamma: float, cutoff: float = DEFAULT_CUTO
     if not (np.isfinite(box) and box > 0):
         raise InputError(f"cell side L must be finite and > 0, got {box}")
     g = reduce_strain(float(gamma))
-    cand = _candidate_pairs(pos, box, g, cutoff) if pos.shape[0] >= TREE_FROM_N else None
+    if among is not None:
+        cand = among
+    else:
+        cand = _candidate_pairs(pos, box, g, cutoff) if pos.shape[0] >= TREE_FROM_N else None
     cap = 8 * pos.shape[0] + 16
     while True:
         oi = np.empty(cap, np.int64)

@@ -232,6 +232,30 @@ def test_push_apart_restores_the_contact_gap_across_the_lees_edwards_boundary():
     assert abs(shift[0, 0] * r[1] - shift[0, 1] * r[0]) < 1e-14               # along the line of centres
 
 
+def test_push_apart_stops_at_a_pair_inside_by_less_than_the_rounding_of_its_coordinates(monkeypatch):
+    """Far from the origin a pair whose gap falls short of zeta by less than the coordinates'
+    rounding cannot be moved (the shift is below half an ulp): push_apart stops after the pass
+    that changes nothing instead of repeating it ten times, counts nothing, moves nothing."""
+    box, zeta = 90.0, 1e-3
+    x0 = np.array([80.0, 60.0])
+    n = np.array([0.6, 0.8])
+    pos = np.array([x0, x0 + (2.0 + zeta) * n])
+    gap = ct.candidates(pos, box, 0.0, 2 * zeta).gap[0]
+    assert zeta - 1e-13 < gap < zeta                                     # inside, by rounding only
+    searches = []
+    real = ct.candidates
+    monkeypatch.setattr(ct, "candidates", lambda *a: searches.append(1) or real(*a))
+    new, count, depth = ct.push_apart(pos, box, 0.0, zeta)
+    assert len(searches) == 1 and count == 0 and depth == 0.0
+    np.testing.assert_array_equal(new, pos)
+    # a pair inside by more than the rounding is still moved, and counted once
+    searches.clear()
+    pos[1] -= 1e-6 * n
+    new, count, depth = ct.push_apart(pos, box, 0.0, zeta)
+    assert count == 1 and depth == pytest.approx(1e-3, rel=1e-6) and len(searches) <= 3
+    assert ct.candidates(new, box, 0.0, 2 * zeta).gap[0] >= zeta - 1e-13
+
+
 def _coupled_problem(p=5):
     """A contact problem with strong normal-tangential coupling (0.1 a a^T): D, u0 (approaching)."""
     rng = np.random.default_rng(7)

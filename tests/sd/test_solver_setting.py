@@ -285,6 +285,61 @@ def test_the_tree_pair_search_is_the_full_search_row_for_row(n, c, monkeypatch):
             assert len(full[0]) > 10 and all(np.array_equal(a, b) for a, b in zip(tree, full)), (gamma, cut)
 
 
+def test_a_search_among_the_candidates_of_a_larger_cut_off_is_the_full_search_after_small_moves():
+    """find_pairs among candidate_pairs(cut + margin) of the positions before every sphere moved by
+    less than margin / 2 returns exactly a fresh search's arrays (what push_apart relies on)."""
+    from monostress.sd import nearfield as nf
+    rng = np.random.default_rng(4)
+    pos = cell.random_configuration(300, 0.6, 2, gap=0.01, sweeps=5).pos
+    box = cell.box_side(300, 0.6)
+    for gamma in (0.0, 0.4, -0.3):
+        among = nf.candidate_pairs(pos, box, gamma, 2.0 + 0.3)
+        moved = pos + rng.uniform(-0.1, 0.1, pos.shape)                    # |move| < 0.15 = 0.3 / 2
+        fresh = nf.find_pairs(moved, box, gamma, 2.0)
+        reused = nf.find_pairs(moved, box, gamma, 2.0, among=among)
+        assert len(fresh[0]) > 20 and all(np.array_equal(a, b) for a, b in zip(fresh, reused)), gamma
+    assert nf.candidate_pairs(pos[:100], box, 0.0, 2.3) is None            # below TREE_FROM_N: the full search
+
+
+def test_push_apart_is_the_pass_by_pass_search_bit_for_bit():
+    """push_apart's one k-d tree for all passes against the obvious twin that searches afresh at
+    every pass (and stops where it stops), on overlaps that need several passes."""
+    from monostress.sd import contact
+    zeta, n, c = 1e-3, 300, 0.6
+    box = cell.box_side(n, c)
+    pos = cell.random_configuration(n, c, 6, gap=0.01, sweeps=5).pos
+    ct = contact.candidates(pos, box, 0.25, 0.1)
+    assert len(ct) > 20
+    # squeeze the 20 nearest pairs to 0.2-0.8 zeta inside contact: their neighbours then overlap too
+    near = np.argsort(ct.gap)[:20]
+    squeeze = (ct.gap[near] - zeta * np.linspace(0.2, 0.8, 20))[:, None] * ct.n[near] * 0.5
+    np.add.at(pos, ct.i[near], squeeze)
+    np.add.at(pos, ct.j[near], -squeeze)
+
+    def twin(pos, passes=10):
+        pos, count, depth = pos.copy(), 0, 0.0
+        for _ in range(passes):
+            c = contact.candidates_among(nf_find(pos, box, 0.25, 2.0 + zeta), zeta)
+            bad = c.gap < zeta
+            if not bad.any():
+                break
+            c = c.subset(bad)
+            shift = 0.5 * (zeta * (1.0 + 1e-12) - c.gap)[:, None] * c.n
+            moved = pos.copy()
+            np.add.at(moved, c.i, -shift)
+            np.add.at(moved, c.j, shift)
+            if np.array_equal(moved, pos):
+                break
+            depth, count, pos = max(depth, float(np.max((zeta - c.gap) / zeta))), count + len(c), moved
+        return pos, count, depth
+
+    from monostress.sd.nearfield import find_pairs as nf_find
+    new, count, depth = contact.push_apart(pos, box, 0.25, zeta)
+    ref = twin(pos)
+    assert count >= 20 and depth > 0.5
+    assert np.array_equal(new, ref[0]) and (count, depth) == ref[1:]
+
+
 def test_cluster_labels_from_the_tree_search_are_the_all_pairs_ones(monkeypatch):
     from monostress.sd import nearfield as nf
     for c, gamma in ((0.4, 0.3), (0.6, -0.45)):
