@@ -244,7 +244,7 @@ def test_push_apart_stops_at_a_pair_inside_by_less_than_the_rounding_of_its_coor
     assert zeta - 1e-13 < gap < zeta                                     # inside, by rounding only
     searches = []
     real = ct.candidates
-    monkeypatch.setattr(ct, "candidates", lambda *a: searches.append(1) or real(*a))
+    monkeypatch.setattr(ct, "candidates", lambda *a, **k: searches.append(1) or real(*a, **k))
     new, count, depth = ct.push_apart(pos, box, 0.0, zeta)
     assert len(searches) == 1 and count == 0 and depth == 0.0
     np.testing.assert_array_equal(new, pos)
