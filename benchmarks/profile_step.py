@@ -4,6 +4,8 @@
     python benchmarks/profile_step.py --n 400 --c 0.65 --nu 10 --set contact=lagged --set ewald_tol=1e-4 \\
         --set far_field_every=1 --set solver_tol=1e-5          # the dense regime's settings
     python benchmarks/profile_step.py --n 25 --c 0.4            # the dense path
+    python benchmarks/profile_step.py --checkpoint results/beyond/store/checkpoints/sd/<id>.npz \
+        --set contact=lagged ...                                # from a run's checkpoint (its N, c, zeta, nu)
 
 One core. A run of ``--warm`` steps from the random start (so that the cell has its contacts),
 then ``--steps`` steps with a timer around each component (a wrapper that adds the process CPU
@@ -25,13 +27,16 @@ from pathlib import Path
 for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ[_v] = "1"
 
+import numpy as np  # noqa: E402
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_scale import _value  # noqa: E402
 
 from monostress import fidelity  # noqa: E402
-from monostress.sd import contact, farfield_fast, solve, solve_iterative, sparse, spec  # noqa: E402
+from monostress.sd import checkpoint, contact, farfield_fast, solve, solve_iterative, sparse, spec  # noqa: E402
 from monostress.sd import simulate as sim  # noqa: E402
 from monostress.sd.cell import random_configuration  # noqa: E402
+from monostress.study.executor import keep_freed_memory  # noqa: E402
 
 #: (object, attribute, label): the components timed.
 COMPONENTS = [
@@ -65,14 +70,26 @@ def main() -> int:
     ap.add_argument("--steps", type=int, default=6)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="any setting, repeated")
+    ap.add_argument("--checkpoint", help="start from the configuration of this run checkpoint (.npz) "
+                                         "instead of the random start (N, c, zeta, nu from its signature)")
     a = ap.parse_args()
+    start = None
+    if a.checkpoint:
+        with np.load(a.checkpoint) as arrays:
+            sig, start = checkpoint.configuration(arrays)
+        a.n, a.c, a.zeta, a.nu = int(sig["n"]), float(sig["c"]), float(sig["zeta"]), float(sig["nu"])
     extra = dict(kv.split("=", 1) for kv in a.set)
     chosen = fidelity.resolve("sd", a.fidelity, {k: _value(v) for k, v in extra.items()}, {"c": a.c})
     s = spec.SETTINGS.validate({**chosen, "discard": 0.0, "block": 1.0, "save_every": 10 ** 6})
     model = sim.Model(a.n, a.c, a.zeta, a.nu, s)
-    conf = random_configuration(a.n, a.c, a.seed, gap=spec.required_start_gap(a.zeta), start=s.start)
-    pos = sim.run(model, conf.pos, a.warm).final
-    gamma = a.warm * s.dt
+    keep_freed_memory()                      # as every run does (study.executor.execute_run)
+    if start is None:
+        conf = random_configuration(a.n, a.c, a.seed, gap=spec.required_start_gap(a.zeta), start=s.start)
+        pos, gamma0 = conf.pos, 0.0
+    else:
+        pos, gamma0 = start.pos, start.gamma
+    pos = sim.run(model, pos, a.warm, gamma0=gamma0).final
+    gamma = gamma0 + a.warm * s.dt
     acc, cnt = collections.defaultdict(float), collections.Counter()
 
     def timed(f, label):

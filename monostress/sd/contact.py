@@ -293,7 +293,10 @@ def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0):
     forces to its local solution (a convex combination of two points of its friction cone, so
     it stays inside), and the test of convergence is on the undamped change, i.e. on the
     distance from the local solutions (docs/sd.md section 4). Returns the sweeps used
-    (negative: not converged)."""
+    (negative: not converged).
+
+    ``d`` must be symmetric, exactly (the callers symmetrise it, 0.5 (d + d^T)): a contact's
+    change updates u along the row d[c, :], which is its column read with unit stride."""
     damped = tangential and relax != 1.0
     gap_to_local = 0.0
     p = b.shape[0]
@@ -323,7 +326,7 @@ def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0):
             dl = lam - lam_old
             if dl != 0.0:
                 for k in range(m):
-                    u[k] += d[k, c] * dl
+                    u[k] += d[c, k] * dl
                 q[c] = lam
             change = max(change, abs(dl))
             scale = max(scale, abs(lam))
@@ -331,7 +334,7 @@ def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0):
                 dt_ = qt - q[p + c]
                 if dt_ != 0.0:
                     for k in range(m):
-                        u[k] += d[k, p + c] * dt_
+                        u[k] += d[p + c, k] * dt_
                     q[p + c] = qt
                 change = max(change, abs(dt_))
                 scale = max(scale, abs(qt))

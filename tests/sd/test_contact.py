@@ -207,6 +207,74 @@ def test_under_relaxed_pgs_converges_where_plain_gauss_seidel_cycles():
     assert np.array_equal(plain, again)
 
 
+def _pgs_by_columns(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0):
+    """The obvious twin of ct._pgs in Python: the same sweeps, each contact's change applied
+    along its column d[:, c] (the compiled one reads the row, which is the same numbers only for
+    a symmetric d)."""
+    damped = tangential and relax != 1.0
+    p, m = len(b), len(q)
+    u = u0 + d @ q
+    for sweep in range(1, max_sweeps + 1):
+        change = scale = 0.0
+        for c in range(p):
+            lam_old, qt_old = q[c], (q[p + c] if tangential else 0.0)
+            rn = u[c] - d[c, c] * q[c]
+            if tangential:
+                rn -= d[c, p + c] * q[p + c]
+                rt = u[p + c] - d[p + c, c] * q[c] - d[p + c, p + c] * q[p + c]
+            lam = qt = 0.0
+            if rn + b[c] < 0.0:
+                if not tangential:
+                    lam = -(rn + b[c]) / d[c, c]
+                else:
+                    lam, qt = ct._local(rn + b[c], rt, d[c, c], d[c, p + c], d[p + c, p + c], nu[c])
+            gap = max(abs(lam - lam_old), abs(qt - qt_old)) if damped else 0.0
+            if damped:
+                lam, qt = lam_old + relax * (lam - lam_old), qt_old + relax * (qt - qt_old)
+            dl = lam - lam_old
+            if dl != 0.0:
+                for k in range(m):
+                    u[k] += d[k, c] * dl
+                q[c] = lam
+            change, scale = max(change, abs(dl)), max(scale, abs(lam))
+            if tangential:
+                dt_ = qt - q[p + c]
+                if dt_ != 0.0:
+                    for k in range(m):
+                        u[k] += d[k, p + c] * dt_
+                    q[p + c] = qt
+                change, scale = max(change, abs(dt_)), max(scale, abs(qt))
+            if damped:
+                change = max(change, gap)
+        if change <= tol * max(scale, 1e-300):
+            return sweep
+    return -max_sweeps
+
+
+@pytest.mark.parametrize("nu,relax", [(0.0, 1.0), (0.5, 1.0), (10.0, 1.0), (10.0, 0.7), (math.inf, 1.0)])
+def test_pgs_reads_rows_and_gives_the_column_twin_bit_for_bit(nu, relax):
+    """The compiled PGS updates the contact velocities along rows of the symmetric D: the same
+    bits, sweep counts and non-convergence as the column-oriented twin, on a contact problem of
+    the size of a dense run's (40 contacts, coupled, approaching, with speculative gaps)."""
+    rng = np.random.default_rng(11)
+    p = 40
+    tangential = nu > 0.0
+    m = 2 * p if tangential else p
+    a = rng.normal(size=(m, m))
+    d = 0.02 * a @ a.T + np.eye(m)
+    d = 0.5 * (d + d.T)                                  # as the callers build it: exactly symmetric
+    u0 = rng.normal(size=m)
+    u0[:p] = -np.abs(u0[:p])
+    b = np.abs(rng.normal(size=p)) * 0.3
+    nus = np.full(p, nu)
+    for max_sweeps in (3, 5000):                         # stopped early (not converged) and converged
+        q, twin = np.zeros(m), np.zeros(m)
+        got = ct._pgs(d, u0, b, nus, tangential, 1e-12, max_sweeps, q, relax)
+        want = _pgs_by_columns(d, u0, b, nus, tangential, 1e-12, max_sweeps, twin, relax)
+        assert got == want and np.array_equal(q, twin), (max_sweeps, got, want)
+    assert (got > 0 or nu == math.inf) and np.any(q[:p] > 0)     # at nu = inf this coupling cycles
+
+
 def test_contact_dipole_is_compressive():
     c = ct.Contacts(np.array([0]), np.array([1]), np.array([[2.001, 0.0]]), np.array([[1.0, 0.0]]),
                     np.array([[0.0, 1.0]]), np.array([1e-3]))
