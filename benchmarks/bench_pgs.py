@@ -6,10 +6,10 @@ symmetric D against the column-reading version it replaced, in one process, one 
 
 Part 1: random contact problems of the dense runs' shape (D = 0.002 A A^T + I, symmetrised; half
 the contacts approaching; nu = 10) with p = 50, 160, 320, 640 contacts: CPU ms per sweep of each
-version (best of three) and the largest difference of their forces (0: the same bits).
+version (best of three) and the largest difference of their forces (from q = 0: the same bits).
 Part 2 (a checkpoint, e.g. a dense frictional run's under ``results/beyond/store/checkpoints/sd``):
 ``--steps`` RK4 steps from it with the run's own settings, with each version of ``_pgs`` in turn
-(alternating, ``--rounds`` times): CPU s, whether the runs are the same bits, and the ratio.
+(alternating, ``--rounds`` times): CPU s, the ratio, and the largest relative difference of eta.
 Pause other work for a quiet measurement.
 """
 
@@ -33,7 +33,10 @@ def _pgs_columns(d, *args):
     """The baseline: ``contact._pgs`` as it was, a contact's change applied along the column
     d[:, c] of the row-major D (a stride of one row per element). The same compiled loops on a
     column-major copy of the symmetric D read exactly those addresses' values in that order;
-    the copy (one pass over D) is inside the timing."""
+    the copy (one pass over D) is inside the timing. Only its starting product u0 + D q goes
+    through the other BLAS kernel (transposed), so its forces can differ from the shipped ones
+    at rounding when q starts non-zero (the change itself gives the same bits: the Python twin
+    of tests/sd/test_contact.py)."""
     return SHIPPED(np.asfortranarray(d), *args)
 
 
@@ -86,12 +89,13 @@ def part2(path: str, steps: int, rounds: int) -> None:
                 with threadpool_limits(1):
                     out = sim.run(model, at.pos, steps, gamma0=at.gamma)
                 cpu[name].append(time.process_time() - t)
-                eta[name] = out.steps["eta"].to_numpy()
+                eta[name] = np.asarray(out.steps["eta"])
                 print(f"  {name:8s} {cpu[name][-1]:7.1f} CPU s, mean eta {eta[name].mean():.6f}", flush=True)
     finally:
         contact._pgs = SHIPPED
-    same = np.array_equal(eta["rows"], eta["columns"])
-    print(f"rows / columns CPU: x{sum(cpu['rows']) / sum(cpu['columns']):.2f}; the same bits: {same}")
+    diff = float(np.nanmax(np.abs(eta["rows"] - eta["columns"]) / np.abs(eta["columns"])))
+    print(f"rows / columns CPU: x{sum(cpu['rows']) / sum(cpu['columns']):.2f}; largest relative "
+          f"difference of eta per step {diff:.1e} (the baseline's starting product, above)")
 
 
 def main() -> int:
