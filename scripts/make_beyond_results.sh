@@ -62,8 +62,16 @@ if [ "$FIGURES_ONLY" = 0 ]; then
 fi
 
 # --- the figures ------------------------------------------------------------------------------
+# the finite-size series: the fast-preset runs (their strain, blocks and solver are scaled with N
+# by design; the dense runs at N = 400 use other settings and would split the series), the dense
+# regime: its N = 400 runs
 for fig in parts finite-size dense cluster-distribution; do
-    if "$MS" figure "$fig" --store "$STORE" --out "$OUT"; then :; else
+    case "$fig" in
+        finite-size) select=(--where fidelity=fast) ;;
+        dense) select=(--where n=400) ;;
+        *) select=() ;;
+    esac
+    if "$MS" figure "$fig" --store "$STORE" --out "$OUT" "${select[@]}"; then :; else
         rc=$?
         if [ "$rc" = 2 ]; then echo "figure $fig: no runs for it in the store (skipped)" >&2; else status=1; fi
     fi
