@@ -7,13 +7,17 @@ Selection and pooling. The ok ``sd`` runs are selected as for the other figures
 (:func:`monostress.study.query.filter_runs`: ``--where``, ``--sweep``, one model version). Runs at
 one point (c, zeta, nu, n) that differ in a setting (e.g. ``contact`` exact / paper in
 ``configs/n1_origin.toml``) are kept apart as *variants* (``variant`` = "contact=paper", empty when
-nothing differs); a setting that differs only between points (dt or the block length between
-cell sizes) does not split a series. At each point and variant the block means of all runs
-(the seeds) are pooled (:func:`monostress.study.analysis.pool_blocks`): ``value`` their mean,
-``std`` their standard deviation, ``sem = std / sqrt(count)``. Error bars are ± ``sem``, the
-standard error of the pooled mean (the figures 4–5 of the paper draw ± std instead); fits are
-weighted with ``sem``. ``blocks_short`` counts the runs at a point whose blocks are shorter than
-two autocorrelation times (``result.blocks_short``, the per-run check of ``monostress.stats``).
+nothing differs); a setting that differs only between points (dt or the block length between cell
+sizes) does not split a series. A setting that differs at any one point labels the variants of
+every point, so runs of another protocol at one point (the dense runs at N = 400, c = 0.6 beside
+the finite-size runs there) split the series of the others: select one protocol with ``--where``
+(``results/beyond`` draws the finite-size figure with ``--where fidelity=fast``). At each point and
+variant the block means of all runs (the seeds) are pooled
+(:func:`monostress.study.analysis.pool_blocks`): ``value`` their mean, ``std`` their standard
+deviation, ``sem = std / sqrt(count)``. Error bars are ± ``sem``, the standard error of the pooled
+mean (the figures 4–5 of the paper draw ± std instead); fits are weighted with ``sem``.
+``blocks_short`` counts the runs at a point whose blocks are shorter than two autocorrelation times
+(``result.blocks_short``, the per-run check of ``monostress.stats``).
 
 Figures (each ``<stem>.png``, ``.pdf`` and ``.csv`` plus the tables named):
 
