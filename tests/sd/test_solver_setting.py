@@ -301,9 +301,10 @@ def test_a_search_among_the_candidates_of_a_larger_cut_off_is_the_full_search_af
     assert nf.candidate_pairs(pos[:100], box, 0.0, 2.3) is None            # below TREE_FROM_N: the full search
 
 
-def test_push_apart_is_the_pass_by_pass_search_bit_for_bit():
-    """push_apart's one k-d tree for all passes against the obvious twin that searches afresh at
-    every pass (and stops where it stops), on overlaps that need several passes."""
+def test_push_apart_is_the_pass_by_pass_search_bit_for_bit(monkeypatch):
+    """push_apart's one k-d tree for all passes against the same passes each searching afresh
+    (no candidates handed on: find_pairs builds its own tree every pass), on overlaps that need
+    several passes; and the candidates are searched once, not once per pass."""
     from monostress.sd import contact
     zeta, n, c = 1e-3, 300, 0.6
     box = cell.box_side(n, c)
@@ -315,29 +316,15 @@ def test_push_apart_is_the_pass_by_pass_search_bit_for_bit():
     squeeze = (ct.gap[near] - zeta * np.linspace(0.2, 0.8, 20))[:, None] * ct.n[near] * 0.5
     np.add.at(pos, ct.i[near], squeeze)
     np.add.at(pos, ct.j[near], -squeeze)
-
-    def twin(pos, passes=10):
-        pos, count, depth = pos.copy(), 0, 0.0
-        for _ in range(passes):
-            c = contact.candidates_among(nf_find(pos, box, 0.25, 2.0 + zeta), zeta)
-            bad = c.gap < zeta
-            if not bad.any():
-                break
-            c = c.subset(bad)
-            shift = 0.5 * (zeta * (1.0 + 1e-12) - c.gap)[:, None] * c.n
-            moved = pos.copy()
-            np.add.at(moved, c.i, -shift)
-            np.add.at(moved, c.j, shift)
-            if np.array_equal(moved, pos):
-                break
-            depth, count, pos = max(depth, float(np.max((zeta - c.gap) / zeta))), count + len(c), moved
-        return pos, count, depth
-
-    from monostress.sd.nearfield import find_pairs as nf_find
+    trees, passes = [], []
+    shipped_tree, shipped_candidates = contact.candidate_pairs, contact.candidates
+    monkeypatch.setattr(contact, "candidate_pairs", lambda *a: trees.append(1) or shipped_tree(*a))
+    monkeypatch.setattr(contact, "candidates", lambda *a, **k: passes.append(1) or shipped_candidates(*a, **k))
     new, count, depth = contact.push_apart(pos, box, 0.25, zeta)
-    ref = twin(pos)
-    assert count >= 20 and depth > 0.5
-    assert np.array_equal(new, ref[0]) and (count, depth) == ref[1:]
+    assert count >= 20 and depth > 0.5 and len(passes) >= 3 and len(trees) == 1
+    monkeypatch.setattr(contact, "candidate_pairs", lambda *a: None)       # a fresh search every pass
+    fresh = contact.push_apart(pos, box, 0.25, zeta)
+    assert np.array_equal(new, fresh[0]) and (count, depth) == fresh[1:]
 
 
 def test_cluster_labels_from_the_tree_search_are_the_all_pairs_ones(monkeypatch):
