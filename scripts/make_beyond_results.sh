@@ -64,11 +64,11 @@ fi
 # --- the figures ------------------------------------------------------------------------------
 # the finite-size series: the fast-preset runs (their strain, blocks and solver are scaled with N
 # by design; the dense runs at N = 400 use other settings and would split the series), the dense
-# regime: its N = 400 runs
+# regime: its N = 400 runs (preset paper with their own overrides; not the fast finite-size runs)
 for fig in parts finite-size dense cluster-distribution; do
     case "$fig" in
         finite-size) select=(--where fidelity=fast) ;;
-        dense) select=(--where n=400) ;;
+        dense) select=(--where n=400 --where fidelity=paper) ;;
         *) select=() ;;
     esac
     if "$MS" figure "$fig" --store "$STORE" --out "$OUT" "${select[@]}"; then :; else
