@@ -70,6 +70,9 @@ def main() -> int:
     ap.add_argument("--steps", type=int, default=6)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="any setting, repeated")
+    ap.add_argument("--touching", action="store_true",
+                    help="start from benchmarks/bench_scale.py's configuration (N/8 pairs at contact) "
+                         "instead of the random start")
     ap.add_argument("--checkpoint", help="start from the configuration of this run checkpoint (.npz) "
                                          "instead of the random start (N, c, zeta, nu from its signature)")
     a = ap.parse_args()
@@ -83,12 +86,16 @@ def main() -> int:
     s = spec.SETTINGS.validate({**chosen, "discard": 0.0, "block": 1.0, "save_every": 10 ** 6})
     model = sim.Model(a.n, a.c, a.zeta, a.nu, s)
     keep_freed_memory()                      # as every run does (study.executor.execute_run)
-    if start is None:
+    if a.touching:
+        from bench_sparse import GAMMA, configuration
+        pos, gamma0 = configuration(a.n, a.c)[0], GAMMA
+    elif start is None:
         conf = random_configuration(a.n, a.c, a.seed, gap=spec.required_start_gap(a.zeta), start=s.start)
         pos, gamma0 = conf.pos, 0.0
     else:
         pos, gamma0 = start.pos, start.gamma
-    pos = sim.run(model, pos, a.warm, gamma0=gamma0).final
+    if a.warm > 0:
+        pos = sim.run(model, pos, a.warm, gamma0=gamma0).final
     gamma = gamma0 + a.warm * s.dt
     acc, cnt = collections.defaultdict(float), collections.Counter()
 
