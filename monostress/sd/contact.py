@@ -285,32 +285,7 @@ def _local(rn, rt, ann, ant, att, nu):
 
 
 @numba.njit(cache=True)
-def _local_closed(rn, rt, ann, ant, att, nu):
-    """One contact with friction, the others fixed, that would separate (rn >= 0): a solution
-    that keeps it closed, (lambda > 0, -t) with w = sigma = 0 (stuck) or with
-    t = nu lambda s and s sigma >= 0 (sliding), or (-1, 0) if there is none. A closed solution
-    of an opening contact exists only where nu |ant| > ann (friction wedges the contact shut),
-    beside the open one (lambda = t = 0): docs/sd_scale_solve.md section 5, "Why friction
-    cycles"."""
-    det = ann * att - ant * ant
-    lam = (-rn * att + rt * ant) / det
-    q = (rn * ant - rt * ann) / det
-    if lam > 0.0 and abs(q) <= nu * lam:
-        return lam, q
-    if not math.isinf(nu):
-        for k in range(2):
-            s = 1.0 if k == 0 else -1.0
-            den = ann - nu * s * ant
-            if den < 0.0:
-                lt = -rn / den
-                sig = rt + ant * lt - att * nu * s * lt
-                if lt > 0.0 and sig * s >= 0.0:
-                    return lt, -nu * s * lt
-    return -1.0, 0.0
-
-
-@numba.njit(cache=True)
-def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0, keep=False):
+def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0):
     """Block projected Gauss-Seidel for the contact complementarity problem (module docstring).
     d (m, m), m = p or 2p; u0 (m); b (p) the speculative slack (gap - zeta)/dt; nu (p) the
     friction coefficient of each contact; q (m) in/out (initial guess, solution [lambda; -t]).
@@ -321,14 +296,7 @@ def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0, keep=False):
     (negative: not converged).
 
     ``d`` must be symmetric, exactly (the callers symmetrise it, 0.5 (d + d^T)): a contact's
-    change updates u along the row d[c, :], which is its column read with unit stride.
-
-    ``keep`` (friction only; setting ``wedged_contacts = "keep"``): a contact that carries a
-    normal force and would separate under the others' forces stays closed if its own local
-    problem has a closed solution (:func:`_local_closed`), instead of opening. Where the local
-    problem has both (nu |D_nt| > D_nn) the plain rule can hop between them from sweep to
-    sweep, a two-cycle of one contact that never converges (measured: docs/sd_scale_solve.md
-    section 5); with ``keep`` a contact stays on its branch while that branch exists."""
+    change updates u along the row d[c, :], which is its column read with unit stride."""
     damped = tangential and relax != 1.0
     gap_to_local = 0.0
     p = b.shape[0]
@@ -351,10 +319,6 @@ def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0, keep=False):
                     lam = -(rn + b[c]) / d[c, c]
                 else:
                     lam, qt = _local(rn + b[c], rt, d[c, c], d[c, p + c], d[p + c, p + c], nu[c])
-            elif keep and tangential and lam_old > 0.0 and nu[c] > 0.0:
-                lam, qt = _local_closed(rn + b[c], rt, d[c, c], d[c, p + c], d[p + c, p + c], nu[c])
-                if lam < 0.0:
-                    lam = 0.0
             if damped:
                 gap_to_local = max(abs(lam - lam_old), abs(qt - q[p + c]))
                 lam = lam_old + relax * (lam - lam_old)
