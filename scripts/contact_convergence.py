@@ -1,7 +1,10 @@
 """How the scalable contact solve converges along a run (docs/sd_scale_solve.md section 5):
 steps a run on from one of its checkpoints and reports, for every contact solve, the outer
 iterations of the splitting and, for those that did not converge, how (the local PGS, or the
-outer iteration stagnating) and the last relative changes between iterates.
+outer iteration stagnating) and the last relative changes between iterates; with friction, how
+many contacts of each local problem break the local uniqueness condition nu |D_nt| < D_nn, and
+whether a failed local PGS converges when started again from zero forces (a diagnostic: the
+run goes on with the failed solve's forces, as every run does).
 
     git show c558a1e:results/beyond/store/checkpoints/sd/60cf6f0f250df0a2d7154d7020c168e8.npz > ck.npz
     python scripts/contact_convergence.py ck.npz [--steps 30] [--max-outer 300] [--max-sweeps 20000]
@@ -49,8 +52,23 @@ def main() -> int:
         solves.append((outer, len(args[3]), list(changes)))
         return q, outer
 
+    locals_, failed_locals = [], []
+
     def local(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0):
-        return pgs(d, u0, b, nu, tangential, tol, a.max_sweeps or max_sweeps, q, relax)
+        start = q.copy()
+        sweeps = pgs(d, u0, b, nu, tangential, tol, a.max_sweeps or max_sweeps, q, relax)
+        if tangential:
+            # a contact's own 2 x 2 problem has one solution for every load only if
+            # nu |D_nt| < D_nn (docs/sd_scale_solve.md section 5, "Why friction cycles")
+            p = len(b)
+            ratio = nu * np.abs(d[np.arange(p), p + np.arange(p)]) / np.diag(d)[:p]
+            loses = float(np.mean(ratio[nu > 0] >= 1.0)) if np.any(nu > 0) else 0.0
+            locals_.append(loses)
+            if sweeps < 0:
+                cold = np.zeros_like(q)
+                again = pgs(d, u0, b, nu, tangential, tol, a.max_sweeps or max_sweeps, cold, relax)
+                failed_locals.append((p, loses, float(np.max(ratio)), bool(np.any(start)), again))
+        return sweeps
 
     contact._anderson, contact._splitting, contact._pgs = anderson, splitting, local
     t0 = time.perf_counter()
@@ -67,6 +85,13 @@ def main() -> int:
           f"{int((failed & ~stalled).sum())} in the local PGS); first-stage count contact_nonconverged = "
           f"{out.summary['contact_nonconverged']}; outer iterations of the converged: mean "
           f"{np.abs(outer[~failed]).mean() if (~failed).any() else float('nan'):.1f}")
+    if locals_:
+        print(f"local problems {len(locals_)}: contacts with friction that break nu |D_nt| < D_nn, mean "
+              f"{np.mean(locals_):.2f} (largest {max(locals_):.2f}); local PGS failures {len(failed_locals)}")
+    for p, loses, top, warm, again in failed_locals:
+        print(f"  local PGS failed: {p} contacts, {loses:.2f} break the condition (largest nu |D_nt| / D_nn "
+              f"{top:.2f}), {'warm' if warm else 'cold'} start; from zero: "
+              + (f"converged in {again} sweeps" if again > 0 else "fails too"))
     for o, p, ch in solves:
         if o < 0:
             tail = " ".join(f"{x:.1e}" for x in ch[-6:])
