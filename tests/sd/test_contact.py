@@ -359,3 +359,48 @@ def test_candidates_among_the_lubrication_pairs_are_the_direct_search(gamma):
                         (among.i, among.j, among.r, among.n, among.gap)):
             np.testing.assert_array_equal(a, b)
     assert found > 20
+
+
+def _local_solutions(rn, rt, a, c, d, nu):
+    """Every solution (lambda, q = -t) of one contact's problem w = rn + a lambda + c q,
+    sigma = rt + c lambda + d q under the Coulomb law, by enumerating its branches: open,
+    stuck, sliding either way."""
+    out = []
+    if rn >= 0.0:
+        out.append((0.0, 0.0))
+    det = a * d - c * c
+    lam, q = (-rn * d + rt * c) / det, (rn * c - rt * a) / det
+    if lam > 0.0 and abs(q) <= nu * lam:
+        out.append((lam, q))
+    for s in (1.0, -1.0):
+        den = a - nu * s * c
+        if den != 0.0:
+            lam = -rn / den
+            sig = rt + c * lam - d * nu * s * lam
+            if lam > 0.0 and s * sig >= 0.0:
+                out.append((lam, -nu * s * lam))
+    return out
+
+
+def test_local_problem_unique_iff_friction_below_the_coupling_bound():
+    """One contact's own 2 x 2 problem (docs/sd_scale_solve.md section 5, "Why friction
+    cycles"): with nu |D_nt| < D_nn an approaching contact has exactly one Coulomb solution and
+    _local returns it; with nu |D_nt| > D_nn friction can wedge a contact shut: many random
+    problems have two or more solutions (an opening contact both open and closed)."""
+    rng = np.random.default_rng(11)
+    unique_checked = several = 0
+    for _ in range(4000):
+        a, d = 10.0 ** rng.uniform(-4, -1, size=2)
+        c = rng.uniform(-0.99, 0.99) * math.sqrt(a * d)
+        nu = 10.0 ** rng.uniform(-1, 1.5)
+        rn, rt = rng.normal(size=2)
+        sols = _local_solutions(rn, rt, a, c, d, nu)
+        if nu * abs(c) < a * (1.0 - 1e-9):
+            assert len(sols) == 1, (a, c, d, nu, rn, rt, sols)
+            if rn < 0.0:
+                lam, q = ct._local(rn, rt, a, c, d, nu)
+                assert (lam, q) == pytest.approx(sols[0], rel=1e-9, abs=1e-12)
+                unique_checked += 1
+        elif nu * abs(c) > a * (1.0 + 1e-9):
+            several += len(sols) >= 2
+    assert unique_checked > 500 and several > 50
