@@ -10,8 +10,11 @@ one point (c, zeta, nu, n) that differ in a setting (e.g. ``contact`` exact / pa
 nothing differs); a setting that differs only between points (dt or the block length between cell
 sizes) does not split a series. A setting that differs at any one point labels the variants of
 every point, so runs of another protocol at one point (the dense runs at N = 400, c = 0.6 beside
-the finite-size runs there) split the series of the others: select one protocol with ``--where``
-(``results/beyond`` draws the finite-size figure with ``--where fidelity=fast``). At each point and
+the finite-size runs there) would split the series of the others. The finite-size figure
+therefore labels the runs of each fidelity preset among themselves and leaves out the series at
+one N (:func:`finite_size_runs`; listed in its notes); the other figures take ``--where`` to pick
+one protocol (``results/beyond`` draws the dense figure with ``--where n=400 --where
+fidelity=paper``). At each point and
 variant the block means of all runs (the seeds) are pooled
 (:func:`monostress.study.analysis.pool_blocks`): ``value`` their mean, ``std`` their standard
 deviation, ``sem = std / sqrt(count)``. Error bars are ± ``sem``, the standard error of the pooled
@@ -131,16 +134,48 @@ def select_runs(store: RunStore, *, where: Sequence[str] = (), sweep: str | None
         col = f"setting.{param.name}"
         if not param.recorded_at_default and col in runs:
             runs[col] = runs[col].astype(object).where(runs[col].notna(), param.default)
+    runs["_variant"] = _variants(runs)
+    return runs
+
+
+def _variants(runs: pd.DataFrame) -> list[str] | str:
+    """The variant label of each run: the settings (and strain) that differ between the runs of
+    some one point, with this run's values (module docstring)."""
     compared = ["param.strain"] + [c for c in runs.columns if c.startswith("setting.")]
     varying: list[str] = []
     for _, g in runs.groupby([f"param.{k}" for k in POINT], sort=False, dropna=False):
         if len(g) > 1:
             varying += [c for c in compared if c not in varying and g[c].nunique(dropna=False) > 1]
     varying = [c for c in compared if c in varying]
-    runs["_variant"] = [", ".join(f"{c.split('.', 1)[1]}={short_value(r[c])}" for c in varying
-                                  if c.split(".", 1)[1] not in _inert(r))
-                        for _, r in runs.iterrows()] if varying else ""
-    return runs
+    return [", ".join(f"{c.split('.', 1)[1]}={short_value(r[c])}" for c in varying
+                      if c.split(".", 1)[1] not in _inert(r))
+            for _, r in runs.iterrows()] if varying else ""
+
+
+def finite_size_runs(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
+    """The runs of the finite-size figure, and the series it leaves out (module docstring). The
+    runs of each fidelity preset (``prov.fidelity``) are labelled among themselves
+    (:func:`_variants`, prefixed with ``fidelity=...`` when the selection holds more than one
+    preset), so that runs of another protocol at one point no longer split the series of the
+    others; then a series (c, zeta, nu, label) with runs at one N only is left out: it shows no
+    dependence on N."""
+    fid = (runs["prov.fidelity"].astype(object).where(runs["prov.fidelity"].notna(), "")
+           if "prov.fidelity" in runs else pd.Series("", index=runs.index, dtype=object))
+    presets = sorted(set(fid))
+    parts = []
+    for f in presets:
+        g = runs[fid == f].copy()
+        g["_variant"] = _variants(g)
+        if len(presets) > 1:
+            g["_variant"] = [", ".join(x for x in (f"fidelity={f or '-'}", v) if x) for v in g["_variant"]]
+        parts.append(g)
+    out = pd.concat(parts) if parts else runs
+    keys = ["param.c", "param.zeta", "param.nu", "_variant"]
+    sizes = out.groupby(keys, sort=False)["param.n"].transform("nunique") if len(out) else pd.Series(dtype=int)
+    alone = out[sizes < 2]
+    left = sorted({f"c={r['param.c']:g}, zeta={r['param.zeta']:g}, nu={r['param.nu']:g}, N={int(r['param.n'])}"
+                   + (f", {r['_variant']}" if r["_variant"] else "") for _, r in alone.iterrows()})
+    return out[sizes >= 2], left
 
 
 def _inert(run: pd.Series) -> set[str]:
@@ -373,7 +408,11 @@ def draw_finite_size(points: pd.DataFrame, fits: pd.DataFrame):
 
 def make_finite_size(store, out_dir, *, where=(), sweep=None, model_version=None) -> list[Path]:
     st = _store(store)
-    runs = select_runs(st, where=where, sweep=sweep, model_version=model_version, hint=HINTS["finite-size"])
+    runs, left = finite_size_runs(select_runs(st, where=where, sweep=sweep, model_version=model_version,
+                                              hint=HINTS["finite-size"]))
+    if not len(runs):
+        raise InputError(f"no selected sd runs at two or more N of one (c, zeta, nu) and protocol "
+                         f"({HINTS['finite-size']})")
     points, fits = finite_size_data(pooled(st, runs, ("eta", "n1", "n2")))
     if not len(points):
         raise InputError(f"no selected sd runs with finite eta, N1, N2 block means ({HINTS['finite-size']})")
@@ -383,7 +422,10 @@ def make_finite_size(store, out_dir, *, where=(), sweep=None, model_version=None
              "fit": "weighted least squares y = y_inf + s/N, w = 1/sem^2; intercept_err from (X^T W X)^-1, "
                     "intercept_err_scaled times sqrt(chi2/dof) when > 1",
              "paper check": "rel_change_100 = y(100)/y(25) - 1; the paper (section 3.2) quotes < 2 % for eta and "
-                            "up to 7 % for N1 (paper_bound_100)"}
+                            "up to 7 % for N1 (paper_bound_100)",
+             "protocols": "the runs of each fidelity preset are labelled among themselves; series at one N only "
+                          "are left out",
+             "left out (one N)": "; ".join(left) if left else "none"}
     paths.append(_write_table(_notes(notes), out_dir, "finite_size_notes.csv"))
     return paths
 

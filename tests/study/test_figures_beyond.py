@@ -21,7 +21,7 @@ E = 1e-4          # half spread of the block means around the exact value: sem =
 
 
 def write_run(store, *, c, n, nu=0.0, zeta=1e-3, seed=1, strain=8.0, settings=None, blocks=None, results=None,
-              tables=None):
+              tables=None, fidelity=None):
     params = {"c": c, "zeta": zeta, "nu": nu, "n": n, "strain": strain, "seed": seed}
     full = {**an._sd_defaults(), "discard": 0.0, "block": strain / 4.0, **(settings or {})}
     spec = RunSpec.make("sd", "sd-1", params, full)
@@ -33,7 +33,8 @@ def write_run(store, *, c, n, nu=0.0, zeta=1e-3, seed=1, strain=8.0, settings=No
     res = {"eta": float(np.mean(blocks.get("eta", [1.0]))), "steps": 100.0, "substeps": 0.0, "blocks_short": 0.0,
            **(results or {})}
     store.write_run(RunRecord("sd", spec.run_id, "ok", spec.params, spec.settings, res,
-                              {"model_version": "sd-1", "timestamp_utc": datetime.now(UTC)},
+                              {"model_version": "sd-1", "timestamp_utc": datetime.now(UTC),
+                               **({"fidelity": fidelity} if fidelity else {})},
                               tables={"series": series, "blocks": b, **(tables or {})}))
     return spec.run_id
 
@@ -109,6 +110,40 @@ def test_finite_size_extrapolates_eta_2_plus_3_over_n_to_2(fs_store, tmp_path):
         assert fits.loc[("n1", c), "intercept"] == pytest.approx(-1.0, abs=1e-9)
         assert eta["rel_change_100"] == pytest.approx((2 + 3 / 100) / (2 + 3 / 25) - 1, rel=1e-9)
         assert eta["n_values"] == "25;100;400;1600" and eta["points"] == 4
+
+
+def test_finite_size_keeps_each_preset_apart_and_leaves_out_single_size_series(tmp_path):
+    """Runs of another protocol at one point (a `paper` run with other settings at N = 400, as
+    the dense runs sit beside the fast finite-size runs) split neither the fast series nor its
+    fit; a series at one N only is left out and named in the notes; with the fast runs
+    selected (--where fidelity=fast) the same fit."""
+    st = RunStore(tmp_path / "mixed")
+    for n in NS:
+        write_run(st, c=0.2, n=n, settings={"dt": 0.04 if n < 400 else 0.01}, fidelity="fast",
+                  blocks={"eta": spread(2.0 + 3.0 / n), "n1": spread(-1.0 + 5.0 / n), "n2": spread(0.5)})
+    write_run(st, c=0.2, n=400, settings={"dt": 0.005, "contact": "lagged"}, fidelity="paper",
+              blocks={"eta": spread(9.0), "n1": spread(0.0), "n2": spread(0.0)})
+    for contact in ("exact", "paper"):       # a lone series of the paper preset (N = 25 only)
+        write_run(st, c=0.5, n=25, settings={"contact": contact}, fidelity="paper",
+                  blocks={"eta": spread(4.0), "n1": spread(-0.3), "n2": spread(0.1)})
+    fits = {}
+    for sel in ((), ("--where", "fidelity=fast")):
+        out = tmp_path / ("all" if not sel else "fast")
+        r = invoke("figure", "finite-size", "--store", st.root, "--out", out, *sel)
+        assert r.exit_code == 0, r.output
+        f = pd.read_csv(out / "finite_size_fits.csv", keep_default_na=False)
+        assert len(f) == 3 and set(f["c"]) == {0.2}, f          # eta, N1, N2 of the fast series only
+        fits[sel] = f.set_index("quantity")
+        notes = pd.read_csv(out / "finite_size_notes.csv", index_col=0).iloc[:, 0]
+        left = notes.loc["left out (one N)"]
+        if sel:
+            assert left == "none"
+        else:
+            assert "c=0.5" in left and "N=400, fidelity=paper" in left and "contact=paper" in left
+    a, b = fits[()], fits[("--where", "fidelity=fast")]
+    assert a.loc["eta", "variant"] == "fidelity=fast" and b.loc["eta", "variant"] == ""
+    assert a.loc["eta", "intercept"] == b.loc["eta", "intercept"] == pytest.approx(2.0, abs=1e-9)
+    assert a.loc["eta", "n_values"] == "25;100;400;1600"
 
 
 @pytest.fixture(scope="module")
