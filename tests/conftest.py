@@ -34,6 +34,7 @@ HEAVY = (
     # whole runs on both solver paths, and an iterative run killed and resumed
     "tests/sd/test_solver_setting.py::test_a_run_on_the_iterative_path_follows_the_dense_run",
     "tests/sd/test_solver_setting.py::test_an_iterative_run_resumes_bit_identically",
+    "tests/sd/test_solver_setting.py::test_friction_cascade_runs_and_matches_plain_where_nothing_wedges[iterative]",
     # the pinned runs recomputed from scratch, every shipped config's run ids
     "tests/test_pinned.py",
     # dask LocalCluster start-ups and a scheduler's connect timeout

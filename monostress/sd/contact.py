@@ -61,7 +61,7 @@ import numpy as np
 
 from .. import _kernel_cache
 from .nearfield import candidate_pairs, find_pairs
-from .spec import COMPLEMENTARITY, CONTACT_METHODS, CONTACT_TOL_PER_SOLVER_TOL  # noqa: F401  (declared with the settings; re-exported)
+from .spec import COMPLEMENTARITY, CONTACT_METHODS, CONTACT_TOL_PER_SOLVER_TOL, FRICTION_SOLVERS  # noqa: F401  (declared with the settings; re-exported)
 
 _kernel_cache.install()   # compiled kernels are reused only while every kernel module is unchanged
 
@@ -285,7 +285,32 @@ def _local(rn, rt, ann, ant, att, nu):
 
 
 @numba.njit(cache=True)
-def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0):
+def _local_closed(rn, rt, ann, ant, att, nu):
+    """One contact with friction, the others fixed, that would separate (rn >= 0): a solution
+    that keeps it closed, (lambda > 0, -t) with w = sigma = 0 (stuck) or with
+    t = nu lambda s and s sigma >= 0 (sliding), or (-1, 0) if there is none. A closed solution
+    of an opening contact exists only where nu |ant| > ann (friction wedges the contact shut),
+    beside the open one (lambda = t = 0): docs/sd_scale_solve.md section 5, "Why friction
+    cycles"."""
+    det = ann * att - ant * ant
+    lam = (-rn * att + rt * ant) / det
+    q = (rn * ant - rt * ann) / det
+    if lam > 0.0 and abs(q) <= nu * lam:
+        return lam, q
+    if not math.isinf(nu):
+        for k in range(2):
+            s = 1.0 if k == 0 else -1.0
+            den = ann - nu * s * ant
+            if den < 0.0:
+                lt = -rn / den
+                sig = rt + ant * lt - att * nu * s * lt
+                if lt > 0.0 and sig * s >= 0.0:
+                    return lt, -nu * s * lt
+    return -1.0, 0.0
+
+
+@numba.njit(cache=True)
+def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0, keep=False):
     """Block projected Gauss-Seidel for the contact complementarity problem (module docstring).
     d (m, m), m = p or 2p; u0 (m); b (p) the speculative slack (gap - zeta)/dt; nu (p) the
     friction coefficient of each contact; q (m) in/out (initial guess, solution [lambda; -t]).
@@ -296,7 +321,14 @@ def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0):
     (negative: not converged).
 
     ``d`` must be symmetric, exactly (the callers symmetrise it, 0.5 (d + d^T)): a contact's
-    change updates u along the row d[c, :], which is its column read with unit stride."""
+    change updates u along the row d[c, :], which is its column read with unit stride.
+
+    ``keep`` (friction only; setting ``friction_solver = "cascade"``): a contact that carries a
+    normal force and would separate under the others' forces stays closed if its own local
+    problem has a closed solution (:func:`_local_closed`), instead of opening. Where the local
+    problem has both (nu |D_nt| > D_nn) the plain rule can hop between them from sweep to
+    sweep, a two-cycle of one contact that never converges (measured: docs/sd_scale_solve.md
+    section 5); with ``keep`` a contact stays on its branch while that branch exists."""
     damped = tangential and relax != 1.0
     gap_to_local = 0.0
     p = b.shape[0]
@@ -319,6 +351,10 @@ def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0):
                     lam = -(rn + b[c]) / d[c, c]
                 else:
                     lam, qt = _local(rn + b[c], rt, d[c, c], d[c, p + c], d[p + c, p + c], nu[c])
+            elif keep and tangential and lam_old > 0.0 and nu[c] > 0.0:
+                lam, qt = _local_closed(rn + b[c], rt, d[c, c], d[c, p + c], d[p + c, p + c], nu[c])
+                if lam < 0.0:
+                    lam = 0.0
             if damped:
                 gap_to_local = max(abs(lam - lam_old), abs(qt - q[p + c]))
                 lam = lam_old + relax * (lam - lam_old)
@@ -343,6 +379,37 @@ def _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0):
         if change <= tol * max(scale, 1e-300):
             return sweep
     return -max_sweeps
+
+
+#: Under-relaxation of the ``cascade`` solver's retries (:func:`_local_solve`).
+CASCADE_RELAX = 0.7
+
+
+def _local_solve(d, u0, b, nu, tangential, tol, max_sweeps, q, relax=1.0, solver="plain"):
+    """One local complementarity problem (the arguments of :func:`_pgs`, q in/out; returns the
+    sweeps used, negative if not converged). ``plain``: :func:`_pgs`. ``cascade`` (friction
+    only; setting ``friction_solver``): :func:`_pgs` with wedged contacts kept closed
+    (``keep``); if that does not converge, the same again from the start forces under-relaxed
+    to min(relax, :data:`CASCADE_RELAX`), then from zero forces. Each attempt that converges
+    satisfies the contact laws to the tolerance, so the cascade changes which of the several
+    solutions of a frictional problem is found and how often one is, not the problem. If no
+    attempt converges, q is the first attempt's last iterate and the count of all attempts'
+    sweeps is returned negative. docs/sd_scale_solve.md section 5, "Why friction cycles"."""
+    if solver == "plain" or not tangential:
+        return _pgs(d, u0, b, nu, tangential, tol, max_sweeps, q, relax)
+    start = q.copy()
+    used = _pgs(d, u0, b, nu, True, tol, max_sweeps, q, relax, True)
+    if used > 0:
+        return used
+    used = -used
+    for s0 in (start, np.zeros_like(start)):
+        qq = s0.copy()
+        got = _pgs(d, u0, b, nu, True, tol, max_sweeps, qq, min(relax, CASCADE_RELAX), True)
+        used += abs(got)
+        if got > 0:
+            q[:] = qq
+            return used
+    return -used
 
 
 @dataclass
@@ -376,13 +443,16 @@ class ContactSolution:
 def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *, dt: float = 0.01,
                    iterations: int = 3, tol: float = 1e-10, max_sweeps: int = 1000,
                    lagged_gap: np.ndarray | None = None, start: ContactSolution | None = None,
-                   relax: float = 1.0) -> ContactSolution:
+                   relax: float = 1.0, friction_solver: str = "plain") -> ContactSolution:
     """Contact forces for the candidate contacts ``ct`` given the factorised SD ``system``
     (:class:`.solve.System`) at the same configuration. ``lagged``: ``lagged_gap`` (:func:`lag`)
     gives the step-start gaps and ``dt`` the length of the (sub)step. ``start``: the previous
     evaluation's solution, where the scalable splitting with friction starts from
     (:func:`_splitting`, ``q0``); no effect elsewhere. ``relax``: the under-relaxation of the
-    projected Gauss-Seidel with friction (:func:`_pgs`; setting ``friction_relaxation``)."""
+    projected Gauss-Seidel with friction (:func:`_pgs`; setting ``friction_relaxation``).
+    ``friction_solver``: how its local problems with friction are solved (:func:`_local_solve`)."""
+    if friction_solver not in FRICTION_SOLVERS:
+        raise ValueError(f"friction_solver must be one of {FRICTION_SOLVERS}, got {friction_solver!r}")
     nsph = system.n
     gd = system.shear_rate
     tangential = nu > 0.0
@@ -404,12 +474,13 @@ def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *,
             nus[gap > zeta * (1.0 + TOUCH_FRICTION)] = 0.0    # not touching yet: no friction
         if scalable:
             q0 = carried_forces(ct, start, tangential) if tangential else None
-            q, sweeps = _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0, relax)
+            q, sweeps = _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0, relax,
+                                   friction_solver)
         else:
             d = jm @ system.response(jm.T)
             d = 0.5 * (d + d.T)
             q = np.zeros(jm.shape[0])
-            sweeps = _pgs(d, rel0, b, nus, tangential, tol, max_sweeps, q, relax)
+            sweeps = _local_solve(d, rel0, b, nus, tangential, tol, max_sweeps, q, relax, friction_solver)
         lam = q[:p].copy()
         t = -q[p:].copy() if tangential else None
     else:
@@ -438,7 +509,8 @@ def solve_contacts(system, ct: Contacts, zeta: float, nu: float, method: str, *,
 MAX_OUTER = 60
 
 
-def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0=None, relax=1.0):
+def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0=None, relax=1.0,
+               friction_solver="plain"):
     """The complementarity problem of the ``exact`` and ``lagged`` methods on a scalable system
     (``near_response``: the sparse near-field response K0 f; ``velocities``: the full solve)
     without the response matrix D = J K J^T (docs/sd_scale_solve.md section 5).
@@ -492,7 +564,8 @@ def _splitting(system, jm, rel0, u_inf, b, nus, tangential, tol, max_sweeps, q0=
             return q, 0
         act = np.flatnonzero(inset)
         qa = q[rows].copy()
-        if _pgs(d0, u[rows] - d0 @ qa, b[act], nus[act], tangential, tol, max_sweeps, qa, relax) < 0:
+        if _local_solve(d0, u[rows] - d0 @ qa, b[act], nus[act], tangential, tol, max_sweeps, qa, relax,
+                        friction_solver) < 0:
             return q, -outer
         g = np.zeros(m)
         g[rows] = qa

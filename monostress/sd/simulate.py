@@ -169,7 +169,7 @@ class Model:
             lagged_gap = lag(ct, self._base)
         sol = solve_contacts(system, ct, self.zeta, self.nu, s.contact, dt=self._h if self.lagged else s.dt,
                              iterations=s.iterations, lagged_gap=lagged_gap, start=self.contact_start,
-                             relax=s.friction_relaxation)
+                             relax=s.friction_relaxation, friction_solver=s.friction_solver)
         if self.carry:
             self.contact_start = sol
         self.contact_log.add(sol)

@@ -32,6 +32,9 @@ FAR_FIELDS = ("ewald", "none")
 SOLVERS = ("auto", "dense", "iterative")
 #: Far field in the iterative path's preconditioner (docs/sd_scale_solve.md sections 2, 2a).
 PRECONDITIONERS = ("self", "pairs")
+#: How the contact solve's local problems with friction are solved (``friction_solver``):
+#: ``plain`` projected Gauss-Seidel, or the ``cascade`` of :func:`.contact._local_solve`.
+FRICTION_SOLVERS = ("plain", "cascade")
 #: The random start (cell.random_configuration): spheres on random sites of a square lattice, or
 #: uniform random centres with their overlaps relaxed away (docs/sd.md section 1).
 START_METHODS = ("lattice", "disordered")
@@ -91,6 +94,11 @@ SETTINGS = Schema("SDSettings", (
     Param("friction_relaxation", float, 0.05, 1.0, default=1.0, in_id_at_default=False, recorded_at_default=False,
           help="under-relaxation of the contact solve's projected Gauss-Seidel with friction (exact, lagged): "
                "1 is plain Gauss-Seidel; 0.7 halved the solves that did not converge in a dense frictional cell"),
+    Param("friction_solver", str, default="plain", choices=FRICTION_SOLVERS, in_id_at_default=False,
+          recorded_at_default=False,
+          help="local contact problems with friction (exact, lagged): plain (projected Gauss-Seidel) | cascade "
+               "(wedged contacts kept closed, and a failed solve retried under-relaxed: a fifth to a half of the "
+               "dense regime's failed solves at nu = 10; docs/sd_scale_solve.md section 5)"),
     Param("start", str, default="lattice", choices=START_METHODS, in_id_at_default=False,
           recorded_at_default=False,
           help="random start: lattice (random sites of a square lattice; keeps square order above c = 0.7) | "
@@ -257,8 +265,9 @@ def inert(params: Mapping[str, Any], settings: Mapping[str, Any]) -> list[tuple[
         out.append(("solver_tol", "has no effect with the dense solver or far_field = 'none' (exact solves)"))
         out.append(("preconditioner", "has no effect with the dense solver or far_field = 'none' (no iteration)"))
     if params["nu"] == 0.0 or settings["contact"] not in COMPLEMENTARITY:
-        out.append(("friction_relaxation", "has no effect without friction or a complementarity solve "
-                                           "(contact = 'exact' or 'lagged' with nu > 0)"))
+        for name in ("friction_relaxation", "friction_solver"):
+            out.append((name, "has no effect without friction or a complementarity solve "
+                              "(contact = 'exact' or 'lagged' with nu > 0)"))
     if settings["contact"] != "iterated":
         out.append(("iterations", f"has no effect with contact = {settings['contact']!r} (only 'iterated' "
                                   f"iterates)"))

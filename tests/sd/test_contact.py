@@ -404,3 +404,47 @@ def test_local_problem_unique_iff_friction_below_the_coupling_bound():
         elif nu * abs(c) > a * (1.0 + 1e-9):
             several += len(sols) >= 2
     assert unique_checked > 500 and several > 50
+
+
+def test_local_closed_finds_a_closed_solution_of_an_opening_contact_exactly_when_one_exists():
+    """_local_closed (the cascade's keep rule) against the branch enumeration: for a contact that
+    would open (rn >= 0) it returns a closed Coulomb solution (lambda > 0) if the enumeration has
+    one and (-1, 0) if not; closed solutions of an opening contact need nu |D_nt| > D_nn."""
+    rng = np.random.default_rng(12)
+    found = 0
+    for _ in range(4000):
+        a, d = 10.0 ** rng.uniform(-4, -1, size=2)
+        c = rng.uniform(-0.99, 0.99) * math.sqrt(a * d)
+        nu = 10.0 ** rng.uniform(-1, 1.5)
+        rn, rt = abs(rng.normal()), rng.normal()
+        closed = [s for s in _local_solutions(rn, rt, a, c, d, nu) if s[0] > 0.0]
+        lam, q = ct._local_closed(rn, rt, a, c, d, nu)
+        if closed:
+            assert nu * abs(c) > a
+            assert any((lam, q) == pytest.approx(s, rel=1e-9, abs=1e-12) for s in closed), (closed, lam, q)
+            found += 1
+        else:
+            assert (lam, q) == (-1.0, 0.0)
+    assert found > 100
+
+
+def test_cascade_solves_the_problem_plain_gauss_seidel_cycles_on():
+    """friction_solver = "cascade" on the strongly coupled 5-contact D at nu = 10 where plain
+    Gauss-Seidel cycles (test above): it converges to forces that satisfy the contact laws; on a
+    problem plain Gauss-Seidel solves it is the same call, bit for bit, while nothing wedges."""
+    p = 5
+    d, u0 = _coupled_problem(p)
+    nus = np.full(p, 10.0)
+    assert ct._local_solve(d, u0, np.zeros(p), nus, True, 1e-13, 20000, np.zeros(2 * p)) == -20000
+    q = np.zeros(2 * p)
+    assert ct._local_solve(d, u0, np.zeros(p), nus, True, 1e-13, 20000, q, 1.0, "cascade") > 0
+    _assert_contact_laws(d, u0, np.zeros(p), 10.0, q, tol=1e-8)
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(2 * p, 2 * p))
+    easy = a @ a.T + 2 * p * np.eye(2 * p)               # diagonally dominant: no wedging
+    u = rng.normal(size=2 * p)
+    u[:p] = -np.abs(u[:p])
+    plain, cascade = np.zeros(2 * p), np.zeros(2 * p)
+    assert ct._local_solve(easy, u, np.zeros(p), nus, True, 1e-13, 1000, plain) > 0
+    assert ct._local_solve(easy, u, np.zeros(p), nus, True, 1e-13, 1000, cascade, 1.0, "cascade") > 0
+    assert np.array_equal(plain, cascade)
