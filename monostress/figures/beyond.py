@@ -129,10 +129,12 @@ def select_runs(store: RunStore, *, where: Sequence[str] = (), sweep: str | None
     """The selected ok sd runs with a ``_variant`` column (module docstring)."""
     runs = filter_runs(store, KIND, where=where, sweep=sweep, model_version=model_version,
                        hint=hint or HINTS["parts"]).reset_index(drop=True)
-    # a setting not recorded at its default (Param.recorded_at_default) is missing there: its default
+    # a setting added after runs were stored (Param.in_id_at_default = False) is missing from
+    # them, and one not recorded at its default (recorded_at_default) from the runs at it: both
+    # ran at its default
     for param in SETTINGS:
         col = f"setting.{param.name}"
-        if not param.recorded_at_default and col in runs:
+        if not param.in_id_at_default and col in runs:
             runs[col] = runs[col].astype(object).where(runs[col].notna(), param.default)
     runs["_variant"] = _variants(runs)
     return runs
