@@ -65,8 +65,9 @@ fi
 
 # --- the figures ------------------------------------------------------------------------------
 # the finite-size series: the fast-preset runs (their strain, blocks and solver are scaled with N
-# by design; the dense runs at N = 400 use other settings and would split the series), the dense
-# regime: its N = 400 runs (preset paper with their own overrides; not the fast finite-size runs)
+# by design; the figure keeps each preset's runs apart by itself, and the selection says which
+# protocol is drawn), the dense regime: its N = 400 runs (preset paper with their own overrides;
+# not the fast finite-size runs)
 for fig in parts finite-size dense cluster-distribution; do
     case "$fig" in
         finite-size) select=(--where fidelity=fast) ;;
