@@ -97,8 +97,8 @@ SETTINGS = Schema("SDSettings", (
     Param("friction_solver", str, default="plain", choices=FRICTION_SOLVERS, in_id_at_default=False,
           recorded_at_default=False,
           help="local contact problems with friction (exact, lagged): plain (projected Gauss-Seidel) | cascade "
-               "(wedged contacts kept closed, and a failed solve retried under-relaxed: a fifth to a half of the "
-               "dense regime's failed solves at nu = 10; docs/sd_scale_solve.md section 5)"),
+               "(wedged contacts kept closed, and a failed solve retried under-relaxed: 40-80 % fewer unconverged "
+               "solves in the dense regime at nu = 10; docs/sd_scale_solve.md section 5)"),
     Param("start", str, default="lattice", choices=START_METHODS, in_id_at_default=False,
           recorded_at_default=False,
           help="random start: lattice (random sites of a square lattice; keeps square order above c = 0.7) | "

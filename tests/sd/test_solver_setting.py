@@ -375,9 +375,10 @@ def test_under_relaxed_friction_gives_the_same_run(solver):
     assert np.abs(damped.final - plain.final).max() <= 1e-7
 
 
-def test_friction_relaxation_is_refused_without_friction():
-    settings = '[settings]\ndiscard = 0\nblock = 0.5\ncontact = "lagged"\nfriction_relaxation = 0.5\n'
-    with pytest.raises(InputError, match="friction_relaxation"):
+@pytest.mark.parametrize("name,value", [("friction_relaxation", "0.5"), ("friction_solver", '"cascade"')])
+def test_friction_settings_are_refused_without_friction(name, value):
+    settings = f'[settings]\ndiscard = 0\nblock = 0.5\ncontact = "lagged"\n{name} = {value}\n'
+    with pytest.raises(InputError, match=name):
         _config(BASE + settings)                                    # nu = 0
     assert len(_ids(BASE.replace("nu = 0.0", "nu = 10.0") + settings)) == 1
 
@@ -386,13 +387,9 @@ def test_friction_relaxation_is_refused_without_friction():
 def test_friction_cascade_runs_and_matches_plain_where_nothing_wedges(solver):
     """friction_solver = "cascade" in a run (N = 25 with touching pairs, nu = 10): every contact
     solve converges, and where plain Gauss-Seidel converges too and no contact wedges the two
-    runs follow each other; the setting is refused without friction."""
+    runs follow each other (its refusal without friction: the test above)."""
     plain = _run(solver, 0.6, 10.0, "lagged", 20)
     cascade = _run(solver, 0.6, 10.0, "lagged", 20, friction_solver="cascade")
     assert cascade.summary["contact_solves_nonconverged"] == 0
     for key in ("eta", "n1"):
         assert rel(cascade.steps[key], plain.steps[key]) <= 1e-7, key
-    settings = '[settings]\ndiscard = 0\nblock = 0.5\ncontact = "lagged"\nfriction_solver = "cascade"\n'
-    with pytest.raises(InputError, match="friction_solver"):
-        _config(BASE + settings)
-    assert len(_ids(BASE.replace("nu = 0.0", "nu = 10.0") + settings)) == 1
