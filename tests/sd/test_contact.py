@@ -382,6 +382,16 @@ def _local_solutions(rn, rt, a, c, d, nu):
     return out
 
 
+def _random_local_problem(rng, opening=False):
+    """(rn, rt, D_nn, D_nt, D_tt, nu): compliances over three decades, any admissible coupling
+    |D_nt| < sqrt(D_nn D_tt), nu from 0.1 to 30; rn >= 0 (the contact would open) if ``opening``."""
+    a, d = 10.0 ** rng.uniform(-4, -1, size=2)
+    c = rng.uniform(-0.99, 0.99) * math.sqrt(a * d)
+    nu = 10.0 ** rng.uniform(-1, 1.5)
+    rn, rt = rng.normal(size=2)
+    return (abs(rn) if opening else rn), rt, a, c, d, nu
+
+
 def test_local_problem_unique_iff_friction_below_the_coupling_bound():
     """One contact's own 2 x 2 problem (docs/sd_scale_solve.md section 5, "Why friction
     cycles"): with nu |D_nt| < D_nn an approaching contact has exactly one Coulomb solution and
@@ -390,10 +400,7 @@ def test_local_problem_unique_iff_friction_below_the_coupling_bound():
     rng = np.random.default_rng(11)
     unique_checked = several = 0
     for _ in range(4000):
-        a, d = 10.0 ** rng.uniform(-4, -1, size=2)
-        c = rng.uniform(-0.99, 0.99) * math.sqrt(a * d)
-        nu = 10.0 ** rng.uniform(-1, 1.5)
-        rn, rt = rng.normal(size=2)
+        rn, rt, a, c, d, nu = _random_local_problem(rng)
         sols = _local_solutions(rn, rt, a, c, d, nu)
         if nu * abs(c) < a * (1.0 - 1e-9):
             assert len(sols) == 1, (a, c, d, nu, rn, rt, sols)
@@ -413,10 +420,7 @@ def test_local_closed_finds_a_closed_solution_of_an_opening_contact_exactly_when
     rng = np.random.default_rng(12)
     found = 0
     for _ in range(4000):
-        a, d = 10.0 ** rng.uniform(-4, -1, size=2)
-        c = rng.uniform(-0.99, 0.99) * math.sqrt(a * d)
-        nu = 10.0 ** rng.uniform(-1, 1.5)
-        rn, rt = abs(rng.normal()), rng.normal()
+        rn, rt, a, c, d, nu = _random_local_problem(rng, opening=True)
         closed = [s for s in _local_solutions(rn, rt, a, c, d, nu) if s[0] > 0.0]
         lam, q = ct._local_closed(rn, rt, a, c, d, nu)
         if closed:
