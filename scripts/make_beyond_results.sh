@@ -43,10 +43,9 @@ for z in 1e-3 1e-2; do for nu in 0.5 10; do for s in 1 2; do for p in a b c; do
     SWEEPS="$SWEEPS dense_z${z}_nu${nu}_s${s}_$p:100"; done; done; done; done
 # c = 0.70 and 0.74 again from the disordered start (does the dense monolayer remember the lattice?)
 SWEEPS="$SWEEPS dense_start:100"
-# the nu = 10 runs of dense_z1e-3_nu10_s1_a with under-relaxed contact solves (do failed solves bias eta?)
-SWEEPS="$SWEEPS dense_relax:100"
-# the same runs with friction_solver = "cascade" (what the unconverged solves do to eta and N1)
-SWEEPS="$SWEEPS dense_cascade:100"
+# the nu = 10 runs of seed 1, zeta = 1e-3 with plain Gauss-Seidel contact solves (the dense grid's
+# nu = 10 runs use the cascade), and two of them under-relaxed: what the unconverged solves do to eta, N1
+SWEEPS="$SWEEPS dense_plain_a:100 dense_plain_b:100 dense_relax:100"
 # c = 0.72 and 0.74 from the disordered start over 60 strain units (the ordered state's eta)
 SWEEPS="$SWEEPS dense_long_a:100 dense_long_b:100"
 

@@ -19,8 +19,10 @@ def _fmt(v) -> str:
     return str(v)
 
 
-def _describe(spec, names) -> str:
-    vals = {**spec.params, **spec.settings}
+def _describe(spec, names, defaults) -> str:
+    """``name=value`` of the swept names; a setting a run leaves out at its default
+    (``recorded_at_default = False``) reads as that default."""
+    vals = {**defaults, **spec.params, **spec.settings}
     return " ".join(f"{n}={_fmt(vals[n])}" for n in names)
 
 
@@ -134,6 +136,7 @@ def sweep(config, store_dir, jobs, executor, scheduler, connect_timeout, force, 
         click.echo(f"warning: {note}", err=True)
     store = _open_store(store_dir, cfg, config)
     swept = [a.name for a in cfg.axes]
+    defaults = {p.name: p.default for p in cfg.kind_obj.settings}
     if dry_run:
         plan = plan_sweep(cfg, store, force=force)
         _warn_bad_entries(store, "the sweep would recompute it")
@@ -142,7 +145,7 @@ def sweep(config, store_dir, jobs, executor, scheduler, connect_timeout, force, 
                    f"(model {cfg.model_version}{_fidelity_note(cfg)}); store {store.root} "
                    f"[dry run: nothing is run or written]")
         for spec in plan.runs:
-            click.echo(f"  {labels[spec.run_id]:<6} {spec.run_id[:10]}  {_describe(spec, swept)}")
+            click.echo(f"  {labels[spec.run_id]:<6} {spec.run_id[:10]}  {_describe(spec, swept, defaults)}")
         click.echo(f"would run {len(plan.todo)} (new {len(plan.new)}, retry failed {len(plan.retry)}, "
                    f"forced {len(plan.forced)}); {len(plan.done)} already done")
         return
@@ -181,7 +184,7 @@ def sweep(config, store_dir, jobs, executor, scheduler, connect_timeout, force, 
     click.echo(f"ran {len(res.ok) + len(res.failed)} in {res.wall_time_s:.1f} s: {len(res.ok)} ok, "
                f"{len(res.failed)} failed")
     for spec, error in res.failed[:MAX_LISTED]:
-        click.echo(f"  failed {spec.run_id[:10]} {_describe(spec, swept)}: {error.splitlines()[0] if error else ''}")
+        click.echo(f"  failed {spec.run_id[:10]} {_describe(spec, swept, defaults)}: {error.splitlines()[0] if error else ''}")
     if len(res.failed) > MAX_LISTED:
         click.echo(f"  ... {len(res.failed) - MAX_LISTED} more (monostress db --status failed)")
     if res.interrupted:

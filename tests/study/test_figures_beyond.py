@@ -294,7 +294,8 @@ def test_no_runs_is_one_line_and_exit_2(tmp_path):
 
 CONFIGS = {"finite_size_small": 32, "finite_size_400": 8, "finite_size_1600_a": 2, "finite_size_1600_b": 2,
            "dense": 60, "clusters_1024": 4, "clusters_1024_dense_a": 2, "clusters_1024_dense_b": 1,
-           "tradeoff_dense": 72, "n1_knobs": 12, "dense_start": 2, "dense_relax": 2, "dense_cascade": 2,
+           "tradeoff_dense": 72, "n1_knobs": 12, "dense_start": 2, "dense_relax": 2, "dense_plain_a": 2,
+           "dense_plain_b": 2,
            "dense_long_a": 1, "dense_long_b": 1,
            **{f"dense_z{z}_nu0_s{s}": 5 for z in ("1e-3", "1e-2") for s in (1, 2)},
            **{f"dense_z{z}_nu{nu}_s{s}_{part}": size for z in ("1e-3", "1e-2") for nu in ("0.5", "10") for s in (1, 2)
@@ -317,16 +318,21 @@ def test_the_beyond_configs_load_with_their_grid_sizes_and_the_dense_pieces_are_
     assert set().union(*pieces) == ids["dense"] and sum(map(len, pieces)) == len(ids["dense"])
     assert {r.settings["contact"] for r in expand(load_config(root / "dense.toml"))} == {"lagged"}
     assert {r.params["c"] for r in expand(load_config(root / "dense.toml"))} == {0.6, 0.65, 0.7, 0.72, 0.74}
-    # dense_relax: the runs of dense_z1e-3_nu10_s1_a with under-relaxed contact solves
+    # the nu = 10 runs use the cascade, the other frictional ones plain Gauss-Seidel (its default)
+    for r in expand(load_config(root / "dense.toml")):
+        assert r.settings.get("friction_solver", "plain") == ("cascade" if r.params["nu"] == 10 else "plain")
+    # dense_plain_{a,b}: the nu = 10 runs of dense_z1e-3_nu10_s1_{a,b} with plain Gauss-Seidel;
+    # dense_relax: those of part a under-relaxed
+    for part in "ab":
+        plain = expand(load_config(root / f"dense_plain_{part}.toml"))
+        cascade = expand(load_config(root / f"dense_z1e-3_nu10_s1_{part}.toml"))
+        assert [r.params for r in plain] == [r.params for r in cascade]
+        assert [{**r.settings, "friction_solver": "cascade"} for r in plain] == [r.settings for r in cascade]
+        assert not ids[f"dense_plain_{part}"] & ids["dense"]
     relaxed = expand(load_config(root / "dense_relax.toml"))
-    plain = expand(load_config(root / "dense_z1e-3_nu10_s1_a.toml"))
+    plain = expand(load_config(root / "dense_plain_a.toml"))
     assert [r.params for r in relaxed] == [r.params for r in plain]
     assert [r.settings for r in relaxed] == [{**r.settings, "friction_relaxation": 0.7} for r in plain]
-    # dense_cascade: the same runs with friction_solver = "cascade" (the c = 0.65 one first)
-    cascade = {r.params["c"]: r for r in expand(load_config(root / "dense_cascade.toml"))}
-    for r in plain:
-        twin = cascade[r.params["c"]]
-        assert twin.params == r.params and twin.settings == {**r.settings, "friction_solver": "cascade"}
     # dense_start: the lattice-start runs of dense_z1e-3_nu0_s1 at c = 0.70, 0.74 from the disordered start
     again = expand(load_config(root / "dense_start.toml"))
     twins = {r.params["c"]: r for r in expand(load_config(root / "dense_z1e-3_nu0_s1.toml"))}

@@ -99,6 +99,25 @@ def test_dry_run_lists_and_writes_nothing(cli, toy_cfg, tmp_path, monkeypatch):
     assert sorted(p.relative_to(tmp_path) for p in (tmp_path / "st").rglob("*")) == before
 
 
+def test_dry_run_names_a_swept_setting_that_a_run_leaves_out_at_its_default(cli, tmp_path):
+    # friction_solver is recorded only away from its default, so the plain run's spec lacks it
+    cfg = write_config(tmp_path / "zip.toml", """
+kind = "sd"
+[axes]
+c = 0.4
+zeta = 1e-3
+n = 25
+strain = 1.0
+[zip]
+nu = [0.5, 10.0]
+friction_solver = ["plain", "cascade"]
+""")
+    code, out, err = cli("sweep", cfg, "--store", "st", "--dry-run")
+    assert code == 0, err
+    lines = [line.split()[2:] for line in out.splitlines() if line.startswith("  ")]
+    assert [ln[-2:] for ln in lines] == [["nu=0.5", "friction_solver=plain"], ["nu=10", "friction_solver=cascade"]]
+
+
 def test_one_and_two_jobs_store_identical_results(cli, tmp_path):
     cfg = write_config(tmp_path / "grid.toml", """
 kind = "toy"
