@@ -184,7 +184,8 @@ def sweep(config, store_dir, jobs, executor, scheduler, connect_timeout, force, 
     click.echo(f"ran {len(res.ok) + len(res.failed)} in {res.wall_time_s:.1f} s: {len(res.ok)} ok, "
                f"{len(res.failed)} failed")
     for spec, error in res.failed[:MAX_LISTED]:
-        click.echo(f"  failed {spec.run_id[:10]} {_describe(spec, swept, defaults)}: {error.splitlines()[0] if error else ''}")
+        first = error.splitlines()[0] if error else ""
+        click.echo(f"  failed {spec.run_id[:10]} {_describe(spec, swept, defaults)}: {first}")
     if len(res.failed) > MAX_LISTED:
         click.echo(f"  ... {len(res.failed) - MAX_LISTED} more (monostress db --status failed)")
     if res.interrupted:

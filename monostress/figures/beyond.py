@@ -35,10 +35,11 @@ Figures (each ``<stem>.png``, ``.pdf`` and ``.csv`` plus the tables named):
   propagated error, the paper's check (section 3.2: N = 100 raises eta by under 2 % and N1 by
   up to 7 %). Table ``finite_size_fits.csv``.
 - ``dense``: eta (log scale), N1, the coordination number z = 2 M / N (M = force-carrying
-  contacts, the blocks' ``contacts``; each contact has two spheres) and the fraction of split
-  steps (``result.substeps / result.steps`` per run: extra half steps per step, averaged over
-  the runs) against c, one series per (zeta, nu, n). Fit per series, weighted nonlinear least
-  squares (``scipy.optimize.curve_fit``, sigma = sem, absolute_sigma=True) of
+  contacts, the blocks' ``contacts``; each contact has two spheres) and the extra half-steps
+  per step (``substeps_per_step`` = ``result.substeps / result.steps`` per run, averaged over the
+  runs; a step whose halves are halved again adds two or three, so it can exceed 1) against c,
+  one series per (zeta, nu, n). Fit per series, weighted nonlinear least squares
+  (``scipy.optimize.curve_fit``, sigma = sem, absolute_sigma=True) of
   eta = A (c_J - c)^(-beta) with c_J > max c, best of starts beta = 1, 2, 3; refused (a note in
   the table) with fewer than 4 points. Compared with the square-lattice limit pi/4 and the
   paper's estimate (section 3.2, as printed: jamming when c (1 + zeta/2) = pi/4, i.e.
@@ -114,7 +115,7 @@ PARTS = ("hydro", "contact_hydro", "contact_force")
 PART_LABELS = {"total": "total", "hydro": "force-free stresslets (hydro)",
                "contact_hydro": "stresslet response to contacts", "contact_force": "contact-force dipole"}
 SERIES = ["zeta", "nu", "n", "variant"]
-RUN_INFO = ["dt", "split_fraction", "split_fraction_std", "blocks_short", "runs"]
+RUN_INFO = ["dt", "substeps_per_step", "substeps_per_step_std", "blocks_short", "runs"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -198,8 +199,8 @@ def _run_info(g: pd.DataFrame) -> dict:
     frac = mean_error((sub / steps).to_numpy(float))
     short = g["result.blocks_short"].astype(float) if "result.blocks_short" in g else pd.Series(0.0, index=g.index)
     dts = sorted(set(g["setting.dt"].astype(float))) if "setting.dt" in g else [math.nan]
-    return {"dt": dts[0] if len(dts) == 1 else math.nan, "split_fraction": frac.mean,
-            "split_fraction_std": frac.std, "blocks_short": int((short.fillna(0.0) > 0).sum()), "runs": len(g)}
+    return {"dt": dts[0] if len(dts) == 1 else math.nan, "substeps_per_step": frac.mean,
+            "substeps_per_step_std": frac.std, "blocks_short": int((short.fillna(0.0) > 0).sum()), "runs": len(g)}
 
 
 def _sticking_fraction(blocks: pd.DataFrame) -> pd.Series:
@@ -438,7 +439,7 @@ def make_finite_size(store, out_dir, *, where=(), sweep=None, model_version=None
 DENSE_POINT_COLUMNS = ["c", "zeta", "nu", "n", "variant", "eta", "eta_sem", "n1", "n1_sem", "n2", "n2_sem",
                        "contacts", "contacts_sem", "contacts_per_sphere", "coordination", "coordination_sem",
                        "sticking_fraction", "sticking_fraction_sem", "sticking_fraction_frames",
-                       "sticking_frames", "dt", "split_fraction", "split_fraction_std",
+                       "sticking_frames", "dt", "substeps_per_step", "substeps_per_step_std",
                        "blocks_short", "runs", "seed_list", "strain", "model_version", "run_ids"]
 DENSE_FIT_COLUMNS = ["zeta", "nu", "n", "variant", "c_values", "points", "A", "A_err", "c_j", "c_j_err", "beta",
                      "beta_err", "corr_cj_beta", "chi2", "dof", "chi2_dof", "c_j_minus_square_lattice",
@@ -490,7 +491,7 @@ def dense_data(pool: pd.DataFrame, sticking: dict | None = None) -> tuple[pd.Dat
         got = [sticking[i] for i in ids if i in sticking]
         row["sticking_fraction_frames"] = float(np.nanmean([s for s, _ in got])) if got else math.nan
         row["sticking_frames"] = int(sum(f for _, f in got))
-        for col in ("dt", "split_fraction", "split_fraction_std", "blocks_short", "runs", "seed_list", "strain",
+        for col in ("dt", "substeps_per_step", "substeps_per_step_std", "blocks_short", "runs", "seed_list", "strain",
                     "model_version", "run_ids"):
             row[col] = first[col]
         rows.append(row)
@@ -529,7 +530,7 @@ def draw_dense(points: pd.DataFrame, fits: pd.DataFrame):
               ("n2", "n2_sem", QUANTITY_LABELS["n2"]),
               ("coordination", "coordination_sem", r"contacts per sphere $z = 2M/N$"),
               ("sticking_fraction", "sticking_fraction_sem", r"sticking contacts ($|t| < \nu\lambda$) / contacts"),
-              ("split_fraction", "split_fraction_std", "split steps per step (substeps / steps)"))
+              ("substeps_per_step", "substeps_per_step_std", "extra half-steps per step (substeps / steps)"))
     for ax, (col, err, label) in zip(axes, panels):
         for k in keys:
             z, nu, n, v = k
@@ -581,8 +582,8 @@ def make_dense(store, out_dir, *, where=(), sweep=None, model_version=None) -> l
                          "limit; twice the paper's shift (docs/physics.md section 11.1)",
         "contacts": "the stored contacts (blocks, result.contacts_mean) count force-carrying contacts M, i.e. "
                     "pairs; contacts_per_sphere = M/N, coordination = 2M/N (plotted)",
-        "split steps": "result.substeps / result.steps per run (extra half steps per step), mean and std over the "
-                       "runs at a point; dt is setting.dt",
+        "substeps_per_step": "result.substeps / result.steps per run (extra half steps per step), mean and std "
+                             "over the runs at a point; dt is setting.dt",
         "sticking_fraction": "per block: the blocks' sticking / contacts (force-carrying contacts with |t| < nu "
                              "lam), pooled over blocks and runs; NaN for runs stored before sticking was counted",
         "sticking_fraction_frames": ("the same from GSD trajectory frames (bond type 'sticking') inside the "

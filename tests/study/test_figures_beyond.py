@@ -175,7 +175,7 @@ def test_dense_fits_the_power_law_and_says_why_not_with_three_points(dense_store
     pts = pd.read_csv(tmp_path / "dense.csv")
     p = pts[(pts["nu"] == 0.0) & (pts["c"] == 0.7)].iloc[0]
     assert p["coordination"] == pytest.approx(2 * 0.7, rel=1e-12) and p["contacts_per_sphere"] == pytest.approx(0.7)
-    assert p["split_fraction"] == pytest.approx(0.15) and p["runs"] == 2 and p["dt"] == 0.01
+    assert p["substeps_per_step"] == pytest.approx(0.15) and p["runs"] == 2 and p["dt"] == 0.01
     assert p["sticking_fraction"] == pytest.approx(0.25, rel=1e-12) and p["sticking_fraction_sem"] < 1e-12
     assert math.isnan(p["sticking_fraction_frames"])   # no trajectories: not faked
     q = pts[(pts["nu"] == 10.0) & (pts["c"] == 0.7)].iloc[0]
