@@ -66,12 +66,12 @@ fi
 # the finite-size series: the fast-preset runs (their strain, blocks and solver are scaled with N
 # by design; the figure keeps each preset's runs apart by itself, and the selection says which
 # protocol is drawn), the dense regime: its N = 400 runs (preset paper with their own overrides;
-# not the fast finite-size runs), the cluster statistics: the N = 1024 runs (the other cells' runs
+# not the fast finite-size runs; the stress parts of the same runs), the cluster statistics: the N = 1024 runs (the other cells' runs
 # carry them too, but drawn together their protocols make dozens of series)
 for fig in parts finite-size dense cluster-distribution; do
     case "$fig" in
         finite-size) select=(--where fidelity=fast) ;;
-        dense) select=(--where n=400 --where fidelity=paper) ;;
+        dense|parts) select=(--where n=400 --where fidelity=paper) ;;
         cluster-distribution) select=(--where n=1024) ;;   # item 4: the experiments' scale
         *) select=() ;;
     esac

@@ -57,7 +57,7 @@ def figure(number, store_dir, out_dir, where, sweep, model_version, html) -> Non
     clusters  mean cluster size <m> at c = 0.4, N = 100 against zeta (sd runs)
     tradeoff  error against cost of every numerical knob (configs/tradeoff*.toml)
     finite-size           eta, N1, N2 against 1/N with the N -> inf extrapolation (sd runs)
-    dense                 eta (fit to (c_J - c)^-beta), N1, contacts, split steps against c
+    dense                 eta (fit to (c_J - c)^-beta), N1, contacts, extra half-steps against c
     cluster-distribution  n_m, <m>, largest cluster, spanning against c (sd runs + trajectories)
     parts                 eta, N1, N2 and their three sources against c (sd runs)
     """

@@ -77,6 +77,7 @@ Every figure also writes ``<stem>_notes.csv`` (item, note): what was left out an
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -528,7 +529,7 @@ def draw_dense(points: pd.DataFrame, fits: pd.DataFrame):
     styles = {k: (cmap(i % 10), "os^vDP<>"[i % 8]) for i, k in enumerate(keys)}
     panels = (("eta", "eta_sem", r"viscosity $\eta/\mu$"), ("n1", "n1_sem", QUANTITY_LABELS["n1"]),
               ("n2", "n2_sem", QUANTITY_LABELS["n2"]),
-              ("coordination", "coordination_sem", r"contacts per sphere $z = 2M/N$"),
+              ("coordination", "coordination_sem", r"coordination number $z = 2M/N$"),
               ("sticking_fraction", "sticking_fraction_sem", r"sticking contacts ($|t| < \nu\lambda$) / contacts"),
               ("substeps_per_step", "substeps_per_step_std", "extra half-steps per step (substeps / steps)"))
     for ax, (col, err, label) in zip(axes, panels):
@@ -558,7 +559,7 @@ def draw_dense(points: pd.DataFrame, fits: pd.DataFrame):
     handles, labels = axes[0].get_legend_handles_labels()
     versions = ", ".join(sorted(points["model_version"].unique())) if len(points) else "-"
     fig.legend(handles, labels, fontsize="small", frameon=False, loc="outside right upper",
-               title=f"model {versions}\nerror bars: ± sem (split steps:\n± std over runs)",
+               title=f"model {versions}\nerror bars: ± sem (extra half-steps:\n± std over runs)",
                title_fontsize="x-small")
     fig.suptitle("The dense regime towards jamming", fontsize="medium")
     return fig
@@ -827,7 +828,7 @@ def draw_parts(points: pd.DataFrame):
             if col == 0:
                 ax.set_ylabel(QUANTITY_LABELS[q] + (" − 1" if q == "eta" else ""))
             if row == 0:
-                ax.set_title(_series_label(*k), fontsize="small")
+                ax.set_title(textwrap.fill(_series_label(*k), 40), fontsize="x-small")
             if row == 2:
                 ax.set_xlabel(r"area fraction $c$")
     handles, labels = axes[0, 0].get_legend_handles_labels()
