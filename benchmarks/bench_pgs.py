@@ -74,8 +74,7 @@ def part1() -> None:
 def part2(path: str, steps: int, rounds: int) -> None:
     from monostress.sd import checkpoint
     with np.load(path) as z:
-        sig, at = checkpoint.configuration(z)
-    base = {k: v for k, v in sig.items() if k in spec.SETTINGS.names}
+        sig, at, base = checkpoint.configuration(z)
     s = spec.SETTINGS.validate({**base, "discard": 0.0, "block": 1.0, "save_every": 10 ** 6})
     print(f"N = {sig['n']}, c = {sig['c']}, zeta = {sig['zeta']}, nu = {sig['nu']}, {sig['contact']} contacts, "
           f"{steps} steps from the checkpoint; load average {os.getloadavg()[0]:.2f}")

@@ -57,7 +57,7 @@ def checkpoint_benchmark(doc: str, steps: int, option: str, default: str):
     ap.add_argument("--rounds", type=int, default=2)
     a = ap.parse_args()
     with np.load(a.checkpoint) as z:
-        sig, at = checkpoint.configuration(z)
+        sig, at, _ = checkpoint.configuration(z)
     return a, sig, at.pos, at.gamma, at.time
 
 

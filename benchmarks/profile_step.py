@@ -79,7 +79,7 @@ def main() -> int:
     start = None
     if a.checkpoint:
         with np.load(a.checkpoint) as arrays:
-            sig, start = checkpoint.configuration(arrays)
+            sig, start, _ = checkpoint.configuration(arrays)
         a.n, a.c, a.zeta, a.nu = int(sig["n"]), float(sig["c"]), float(sig["zeta"]), float(sig["nu"])
     extra = dict(kv.split("=", 1) for kv in a.set)
     chosen = fidelity.resolve("sd", a.fidelity, {k: _value(v) for k, v in extra.items()}, {"c": a.c})

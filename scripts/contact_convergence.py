@@ -37,9 +37,8 @@ def main() -> int:
                                                                   "solve_contacts' 1000)")
     a = ap.parse_args()
     with np.load(a.checkpoint) as z:
-        sig, at = checkpoint.configuration(z)
+        sig, at, given = checkpoint.configuration(z)
     pos, gamma, strain = at.pos, at.gamma, at.time
-    given = {k: v for k, v in sig.items() if k in spec.SETTINGS.names}
     if a.friction_solver:
         given["friction_solver"] = a.friction_solver
     s = spec.SETTINGS.validate(given)

@@ -41,8 +41,7 @@ def main() -> int:
                                                             "(0: the control)")
     a = ap.parse_args()
     with np.load(a.checkpoint) as z:
-        sig, at = checkpoint.configuration(z)
-    given = {k: v for k, v in sig.items() if k in spec.SETTINGS.names}
+        sig, at, given = checkpoint.configuration(z)
     nu = sig["nu"] if a.nu is None else a.nu
     if a.friction_solver:
         given["friction_solver"] = a.friction_solver

@@ -21,7 +21,7 @@ import numpy as np
 
 from .contact import ContactSolution, candidates_among
 from .integrate import State
-from .spec import STEP_COLUMNS
+from .spec import SETTINGS, STEP_COLUMNS
 
 #: Part of every signature: bump when the arrays change meaning.
 FORMAT = 8
@@ -107,12 +107,14 @@ def pack(signature: str, r: Resume) -> dict[str, np.ndarray]:
     }
 
 
-def configuration(arrays) -> tuple[dict, State]:
-    """The run a checkpoint belongs to (its signature, parsed) and the configuration it holds
-    (centres, strain, time), for tools that step a run on from its checkpoint
-    (``scripts/contact_convergence.py``, ``benchmarks/bench_friction_relaxation.py``)."""
-    return json.loads(str(arrays["signature"])), State(np.array(arrays["pos"], dtype=float),
-                                                       float(arrays["gamma"]), float(arrays["time"]))
+def configuration(arrays) -> tuple[dict, State, dict]:
+    """The run a checkpoint belongs to (its signature, parsed), the configuration it holds
+    (centres, strain, time) and the run's settings (the signature's entries that are settings,
+    for ``SETTINGS.validate``), for tools that step a run on from its checkpoint
+    (``scripts/contact_convergence.py``, ``scripts/friction_nonunique.py``, benchmarks)."""
+    sig = json.loads(str(arrays["signature"]))
+    state = State(np.array(arrays["pos"], dtype=float), float(arrays["gamma"]), float(arrays["time"]))
+    return sig, state, {k: v for k, v in sig.items() if k in SETTINGS.names}
 
 
 def unpack(arrays, signature: str) -> Resume | None:

@@ -14,6 +14,7 @@ from scipy.signal import lfilter
 from monostress.errors import InputError
 from monostress.runcontext import RunContext
 from monostress.sd import simulate as sim
+from monostress.sd import spec
 from monostress.sd.cell import min_gap, minimum_image, random_configuration
 from monostress.sd.checkpoint import configuration
 from monostress.sd.integrate import State, rk4_step
@@ -227,8 +228,10 @@ def test_checkpoint_resume_is_bit_identical(tmp_path):
         assert path.exists()
         with np.load(path) as z:
             wall_before, cpu_before = float(z["counter_wall_s"]), float(z["counter_cpu_s"])
-            run, at = configuration(z)             # what the tools that step a run on read
+            run, at, settings = configuration(z)   # what the tools that step a run on read
         assert run["seed"] == 2 and run["n"] == 9 and run["model"] == sim.MODEL_VERSION
+        assert settings["discard"] == 0.0 and settings.get("far_field_every", 0) == extra.get("far_field_every", 0)
+        assert set(settings) <= set(spec.SETTINGS.names) and "seed" not in settings
         assert at.time == pytest.approx(0.01 * (96 if extra else 50)) and at.pos.shape == (9, 2)
         out = sim.simulate(**kw, ctx=RunContext(checkpoint=sink, checkpoint_every=0.5))
         assert out.summary["resumed_at_step"] == (96 if extra else 50)   # multiples of 3 with reuse
@@ -295,7 +298,6 @@ def test_a_halved_step_reuses_the_system_of_its_start(monkeypatch, solver):
     the dense path, whose system has no warm start; to the solver tolerance on the iterative path,
     where a rebuilt system starts its shear solve from the latest one), one build fewer per split."""
     from monostress import fidelity
-    from monostress.sd import spec
 
     chosen = fidelity.resolve("sd", "fast", {"solver": solver, "solver_tol": 1e-10}, {"c": 0.6})
     s = spec.SETTINGS.validate({**chosen, "discard": 0.0, "block": 0.2, "save_every": 1})
