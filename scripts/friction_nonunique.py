@@ -7,11 +7,12 @@ stresses are two solutions of the same complementarity problem; the script repor
 they differ and by how much, in eta and N1 (the trajectory follows the run's own solves).
 
     git show ee90ff7^:results/beyond/store/checkpoints/sd/00ed9877c401dbf3fe3b6b6e2620131c.npz > ck.npz
-    python scripts/friction_nonunique.py ck.npz [--steps 10] [--friction-solver cascade] [--nu 0]
+    python scripts/friction_nonunique.py ck.npz [--steps 10] [--friction-solver cascade] [--nu 0.5]
 
 (that checkpoint: N = 400, c = 0.72, zeta = 1e-3, nu = 10, plain Gauss-Seidel, at strain 14).
-``--nu 0`` is the control: the same configuration without friction, where the contact problem
-has one solution, so the spread between the solves is what the solver's tolerance leaves.
+``--nu 0.5`` is the control: the same configuration with a friction coefficient at which every
+contact meets the uniqueness condition nu |D_nt| < D_nn, so the spread between the solves is
+what the solver's tolerance leaves (at nu = 0 the solve ignores its start: no test at all).
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ def main() -> int:
     ap.add_argument("--friction-solver", choices=spec.FRICTION_SOLVERS, default=None,
                     help="the run's friction_solver instead of its own")
     ap.add_argument("--nu", type=float, default=None, help="friction coefficient instead of the run's "
-                                                            "(0: the control)")
+                                                            "(0.5: the control)")
     a = ap.parse_args()
     with np.load(a.checkpoint) as z:
         sig, at, given = checkpoint.configuration(z)
