@@ -5,6 +5,9 @@
 #   bash scripts/make_beyond_results.sh                  # everything (estimated 64-69 h of CPU, 32-37 h on 2 cores)
 #   bash scripts/make_beyond_results.sh --figures-only   # only redraw from the committed store
 #   bash scripts/make_beyond_results.sh -j 4             # worker processes per sweep (default 2)
+#   bash scripts/make_beyond_results.sh --only dense_z1e-3_nu10_s1_b,dense_z1e-3_nu10_s1_c \
+#       --store /tmp/stream1 -j 1 --no-figures           # a run stream: these configs only, in order,
+#                                                        # into their own store (then monostress db merge)
 #
 # A sweep resumes: runs already in the store are skipped, so the script can be stopped and rerun.
 # A sweep with failed runs (exit 1) is reported and the script carries on; it exits 1 at the end.
@@ -21,12 +24,18 @@ STORE=results/beyond/store
 OUT=results/beyond
 JOBS=2
 FIGURES_ONLY=0
+NO_FIGURES=0
+ONLY=""
 while [ $# -gt 0 ]; do
     case "$1" in
         --figures-only) FIGURES_ONLY=1 ;;
         -j) JOBS="$2"; shift ;;
-        -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
-        *) echo "unknown argument: $1 (allowed: --figures-only, -j N)" >&2; exit 2 ;;
+        --only) ONLY=",$2,"; shift ;;
+        --store) STORE="$2"; shift ;;
+        --no-figures) NO_FIGURES=1 ;;
+        -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
+        *) echo "unknown argument: $1 (allowed: --figures-only, -j N, --only CFG[,CFG...], --store DIR, --no-figures)" >&2
+           exit 2 ;;
     esac
     shift
 done
@@ -49,10 +58,24 @@ SWEEPS="$SWEEPS dense_plain_a:100 dense_plain_b:100 dense_relax:100"
 # c = 0.72 and 0.74 from the disordered start over 60 strain units (the ordered state's eta)
 SWEEPS="$SWEEPS dense_long_a:100 dense_long_b:100"
 
+if [ -n "$ONLY" ]; then          # every name must be a config of the study
+    for cfg in ${ONLY//,/ }; do
+        case " $SWEEPS " in *" $cfg:"*) ;; *) echo "--only: $cfg is not a config of this script" >&2; exit 2 ;; esac
+    done
+fi
 if [ "$FIGURES_ONLY" = 0 ]; then
-    "$MS" sweep configs/tradeoff_dense.toml --store results/tradeoff_dense -j "$JOBS" \
-        || { echo "sweep tradeoff_dense: exit $?" >&2; status=1; }
-    for item in $SWEEPS; do
+    if [ -z "$ONLY" ]; then
+        "$MS" sweep configs/tradeoff_dense.toml --store results/tradeoff_dense -j "$JOBS" \
+            || { echo "sweep tradeoff_dense: exit $?" >&2; status=1; }
+    fi
+    todo=$SWEEPS
+    if [ -n "$ONLY" ]; then          # the given configs, in the given order
+        todo=""
+        for cfg in ${ONLY//,/ }; do
+            for item in $SWEEPS; do [ "${item%%:*}" = "$cfg" ] && todo="$todo $item"; done
+        done
+    fi
+    for item in $todo; do
         cfg=${item%%:*}; every=${item##*:}
         start=$(date +%s)
         echo "== sweep configs/$cfg.toml (trajectory_every=$every) ==" >&2
@@ -60,6 +83,11 @@ if [ "$FIGURES_ONLY" = 0 ]; then
             || { echo "sweep $cfg: exit $?" >&2; status=1; }
         echo "   $cfg: $(( $(date +%s) - start )) s" >&2
     done
+fi
+
+if [ "$NO_FIGURES" = 1 ] || [ "$STORE" != results/beyond/store ]; then
+    [ "$NO_FIGURES" = 1 ] || echo "figures are drawn from results/beyond/store only: merge $STORE into it first" >&2
+    exit $status
 fi
 
 # --- the figures ------------------------------------------------------------------------------
