@@ -292,7 +292,8 @@ def test_no_runs_is_one_line_and_exit_2(tmp_path):
 # --------------------------------------------------------------------------------------------
 # The configs of the study load, with the grids their comments describe
 
-CONFIGS = {"finite_size_small": 32, "finite_size_400": 8, "finite_size_1600_a": 2, "finite_size_1600_b": 2,
+CONFIGS = {"finite_size_small": 32, "finite_size_400": 8, "finite_size_1600_a": 2, "finite_size_1600_b": 1,
+           "finite_size_1600_c": 1,
            "dense": 60, "clusters_1024": 4, "clusters_1024_dense_a": 2, "clusters_1024_dense_b": 1,
            "tradeoff_dense": 72, "n1_knobs": 12, "dense_start": 2, "dense_relax": 2, "dense_plain_a": 2,
            "dense_plain_b": 2,
