@@ -4,7 +4,9 @@ are computed (the SD runs, the pooled figures, the trade-off study and the scrip
 A run's series is cut into consecutive blocks after a discarded transient; the error bar of the
 mean is the standard error of the block means, valid when the blocks are longer than about two
 integrated autocorrelation times (:func:`autocorrelation_time`; every SD run records the check
-as ``result.blocks_short``). docs/sd.md section "Statistics".
+as ``result.blocks_short``). docs/sd.md section 3, "Blocks"; the autocorrelation time and its
+automatic window after Sokal (1997), "Monte Carlo methods in statistical mechanics: foundations
+and new algorithms" (Cargese lectures).
 """
 
 from __future__ import annotations
@@ -69,7 +71,8 @@ def block_statistics(strain_at: np.ndarray, values: dict, discard: float, block:
 
 
 def autocorrelation_time(x: np.ndarray) -> float:
-    """Integrated autocorrelation time tau = 1 + 2 sum_t rho(t), in samples, with Sokal's
+    """Integrated autocorrelation time tau = 1 + 2 sum_t rho(t), in samples (twice Sokal's
+    tau_int: the variance of a mean of T samples is about tau sigma^2 / T), with Sokal's (1997)
     automatic window (the smallest W >= 5 tau(W)); nan for fewer than 20 samples."""
     x = np.asarray(x, dtype=float)
     x = x[np.isfinite(x)]

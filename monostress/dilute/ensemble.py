@@ -124,7 +124,8 @@ def ensemble(pf: PairFunctions, zeta: float, nu: float, n_contact: int = 200, n_
 
     Stratified sampling: C = C_c v (contact trajectories) and C = C_c + (r_in^2 - C_c) v^3 (open
     ones; v^3), one uniform point per stratum of v; the error is estimated from the differences of
-    neighbouring strata (the standard stratified-sampling estimator)."""
+    neighbouring strata, var = sum (y_{i+1} - y_i)^2 / (2 n^2), an upper bound (it counts the
+    trend between strata as variance; derivation in docs/dilute.md section 7)."""
     rng = np.random.default_rng(seed)
     cs = ContactScalars.at(zeta)
     c_c = pf.c_contact(math.log(zeta))

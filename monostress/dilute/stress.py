@@ -93,7 +93,8 @@ def bulk(pf: PairFunctions, u_c: float, c_c: float, quad_rtol: float) -> tuple[f
     for comp in range(3):
         val, _ = quad(integrand, u_c, pf.u_hi, args=(comp,), epsrel=quad_rtol, epsabs=0.0, limit=400)
         out.append(val)
-    # beyond s_max: J~ = (5/8) s^-3, q = 1, full angles (pi/2 per quadrant): int (10/3) J~ s ds
+    # beyond s_max: J~ = (5/8) s^-3 (docs/physics.md section 7.3), q = 1, full angles (pi/2 per
+    # quadrant): int (10/3) J~ s ds
     out[0] += S_ISO * math.pi * 0.5 * (5.0 / 8.0) / s_max
     return tuple(2.0 * PREF * v for v in out)  # x2: lower half-plane
 
@@ -177,4 +178,4 @@ def smooth_coefficient(pf: PairFunctions, quad_rtol: float = 1e-10) -> float:
         return jt * pf.q(u) * (2.0 + xi) * xi
 
     val, _ = quad(f, pf.u_lo, pf.u_hi, epsrel=quad_rtol, epsabs=0.0, limit=1000)
-    return (10.0 / 3.0) * (val + (5.0 / 8.0) / pf.settings.s_max)
+    return (10.0 / 3.0) * (val + (5.0 / 8.0) / pf.settings.s_max)   # tail: docs/physics.md section 7.3

@@ -6,7 +6,9 @@ the regular terms are entire in it. The table is therefore piecewise Chebyshev i
 panels from ``gap_min`` up to ``s_max``, built from the direct evaluation of
 :mod:`.functions`, and above ``s_max`` every function is its exact far-field power series in
 ``t = 2/s`` (:func:`.functions.far_series`). Both pieces are evaluated by the numba kernels
-below, which are what the Stokesian Dynamics inner loop calls.
+below, which are what the Stokesian Dynamics inner loop calls (docs/hydro.md section 4; the
+accuracy of the default :class:`TableSpec` against the direct evaluation is measured in
+section 5, its cost in section 6).
 
 The table is keyed by a hash of its specification, of the shipped coefficient file and of
 ``TABLE_VERSION``, and cached through a :class:`monostress.cache.DiskCache` (by default
@@ -39,7 +41,8 @@ POLE_OUTPUTS = ("XA11", "XA12", "XG11", "XG12", "XM11", "XM12")
 
 @dataclass(frozen=True)
 class TableSpec:
-    """Resolution of an evaluation table (every field is part of the cache key)."""
+    """Resolution of an evaluation table (every field is part of the cache key); the defaults'
+    accuracy: docs/hydro.md section 5."""
 
     gap_min: float = 1e-20  # smallest tabulated gap (below: direct evaluation)
     s_max: float = 50.0  # table range ends at s = s_max; far series beyond

@@ -10,7 +10,8 @@ b2 = (gamma L, L) (:mod:`.lattice`); a *cluster* is a connected set of joined sp
 * ``size_distribution(labels)``: n_m, the number of clusters of m spheres **per sphere**,
   n_m = (number of clusters of size m) / N, summed over frames when several label arrays are
   given (n_m = total count of size-m clusters / total spheres). This is the per-site
-  normalisation of percolation theory (Stauffer & Aharony's n_s with spheres for sites), so
+  normalisation of percolation theory (Stauffer & Aharony 1994, Introduction to Percolation
+  Theory, 2nd ed.: their n_s with spheres for sites), so
   sum_m m n_m = 1 and the paper's eq. 3.3, <m> = sum_m m n_m / sum_m n_m = N / N_c, is
   1 / sum_m n_m (over frames: the ratio of the totals, N_total / N_c,total).
 * ``largest_fraction(labels)``: the largest cluster's size over N.

@@ -599,8 +599,10 @@ ANDERSON = 5
 
 
 def _anderson(hist_q, hist_g, q, g, nus, p, tangential):
-    """The next iterate of the fixed-point iteration q -> g = G(q): Anderson mixing (type II) of
-    the last :data:`ANDERSON` pairs (q_i, g_i), projected onto lambda >= 0, |t| <= nu lambda.
+    """The next iterate of the fixed-point iteration q -> g = G(q): Anderson mixing (Anderson 1965,
+    J. ACM 12, 547; "type II" in the naming of Fang & Saad 2009, and Walker & Ni 2011, SIAM J.
+    Numer. Anal. 49, 1715) of the last :data:`ANDERSON` pairs (q_i, g_i), projected onto
+    lambda >= 0, |t| <= nu lambda.
     Appends (q, g) to the histories (trimmed in place)."""
     hist_q.append(q)
     hist_g.append(g)

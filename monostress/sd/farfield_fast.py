@@ -18,7 +18,7 @@ convention and sign conventions; ``docs/sd_farfield.md``), applied without formi
   and the self terms, O(N).
 
 Accuracy: ``tol`` as ``ewald_tol``; the real-space cut-off, the grid and the window support
-follow from it (:func:`fast_setup`, ``docs/sd_scale.md`` section 3). The result is
+follow from it (:func:`fast_setup`, ``docs/sd_scale.md`` section 5). The result is
 independent of xi to that tolerance.
 
 ```python
@@ -48,15 +48,17 @@ from .lattice import reduce_strain
 PI = math.pi
 
 #: Default splitting parameter xi = DEFAULT_XI_FACTOR * sqrt(N/A) (balances the real-space
-#: work, ~ density * rc^2 per sphere, against the grid points per sphere, ~ (xi)^2 / density).
+#: work, ~ density * rc^2 per sphere, against the grid points per sphere, ~ (xi)^2 / density;
+#: the apply is flat to +-5 % over 0.7 ... 1.1 sqrt(N/A), and construction and memory fall as
+#: xi^-2, hence the upper end: docs/sd_scale.md section 6).
 DEFAULT_XI_FACTOR = 1.1
-#: Window shape: m = WINDOW_SHAPE * sqrt(pi P) (Lindbo & Tornberg 2011 use 0.95; 0.9 makes the
-#: error insensitive to the grid oversampling, docs/sd_scale.md section 3).
+#: Window shape: m = WINDOW_SHAPE * sqrt(pi P), truncation e^(-m^2/2) (docs/sd_scale.md
+#: section 3, after Lindbo & Tornberg 2011); the window-error fit below is made at this value.
 WINDOW_SHAPE = 0.9
 
 
 #: Fitted window error (max norm, relative to max|x|/(6 pi)) at WINDOW_SHAPE = 0.9:
-#: ln err = c0 + c1 P + c2 eta + c3 P eta (docs/sd_scale.md section 3; 360 measurements,
+#: ln err = c0 + c1 P + c2 eta + c3 P eta (docs/sd_scale.md section 5, eq. 5.1; 360 measurements,
 #: P = 9 ... 23, eta = 0.1 ... 0.75, residual standard deviation 0.78, largest 2.08).
 WINDOW_ERROR_FIT = (3.41, -1.787, -7.84, 1.124)
 #: Safety margin added to the fitted ln err (a factor e^2 = 7.4).
@@ -64,7 +66,8 @@ WINDOW_ERROR_MARGIN = 2.0
 #: Largest eta used (the fit's range).
 ETA_MAX = 0.7
 #: Relative costs of the two halves of the Fourier part (ms per unit, one core): spreading and
-#: interpolation COST_SPREAD * N P^2, FFTs and kernel COST_FFT * m^2 (log2 m + 1.5).
+#: interpolation COST_SPREAD * N P^2, FFTs and kernel COST_FFT * m^2 (log2 m + 1.5); measured on
+#: this machine (docs/sd_scale.md section 5); they only choose between grids of equal accuracy.
 COST_SPREAD = 5.4e-6
 COST_FFT = 1.2e-5
 
@@ -151,7 +154,7 @@ def tail_estimates(p: float, density: float, xi: float) -> tuple[float, float]:
     The tails of :func:`.farfield.truncation_estimate` (docs/sd_farfield.md section 4), with the
     real-space image density 1/A of one matrix entry replaced by the density of sources N/A
     (the real-space truncation of a product M x, every source in phase: the worst case); the
-    Fourier tails are those of one entry (docs/sd_scale.md section 3)."""
+    Fourier tails are those of one entry (docs/sd_scale.md section 5, point 2)."""
     ep = math.exp(-p * p)
     real = np.empty(27)
     rec = np.empty(27)
@@ -218,7 +221,7 @@ def fast_setup(box: float, gamma: float, tol: float = 1e-8, xi: float | None = N
 
     xi defaults to :func:`default_xi` (depends on the density n/L^2 only). rc = p_real/xi and
     kc = 2 xi p_fourier from :func:`cutoff_parameters` (tol/4 each); the window support P and
-    the grid m from :func:`window_and_grid` (tol/2); docs/sd_scale.md section 3."""
+    the grid m from :func:`window_and_grid` (tol/2); docs/sd_scale.md section 5."""
     box = ff.check_cell_args(box, gamma, tol)
     if n < 1:
         raise InputError(f"n must be >= 1, got {n}")

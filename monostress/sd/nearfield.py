@@ -121,7 +121,7 @@ def _free_block_x(s, out, o, q, sign, blk):
     """Free-space pair mobility block for r = x_alpha - x_beta = sign * s * x-hat into
     ``out[o:o+6, q:q+6]`` (rows U_x, U_y, Om_z, -E:e1..3; columns F_x, F_y, T_z, S:e1..3).
 
-    The pair tensors of farfield.pair_tensors at n = x-hat (docs/sd_nearfield.md eq. 2.3);
+    The pair tensors of farfield.pair_tensors at n = x-hat (docs/sd_nearfield.md eq. 2.2);
     sign = -1 is the rotation by pi, i.e. the entries coupling a vector (F or U) to a
     non-vector (T, Om, S, E) change sign.
     """

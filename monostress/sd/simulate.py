@@ -90,7 +90,8 @@ class Model:
         self.far_every = settings.far_field_every if settings.far_field == "ewald" else 0
         self._step = 0
         self.box = box_side(n, c)
-        # exact contacts look ahead one step (speculative contact; |w| < 4 for any pair that matters)
+        # exact contacts look ahead one step (speculative contact; |w| < 4 for any pair that
+        # matters: twice the affine approach speed of touching spheres, docs/sd.md section 4)
         self.reach = zeta + 4.0 * settings.dt if settings.contact in COMPLEMENTARITY \
             else zeta * (1.0 + 2.0 * TOUCH)
         self._far = None

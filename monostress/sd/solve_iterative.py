@@ -17,7 +17,8 @@ with the periodic self resistance) factorised once by :class:`.sparse.SparseFact
 preconditioned system is x + H (M - M0) x = c (H: the x-part of Pc^-1 on [w; 0]), a system in x
 alone; v follows from Pc^-1 [[0; y] - (M - M0) x; f - L_FE y]. The lubrication singularities
 are all inside S0, so the iteration sees only the bounded far-field interactions M - M0: the
-iteration count does not grow as gaps close or N grows (docs/sd_scale_solve.md section 2).
+closing gaps do not enter the iteration count, and it grows only slowly with N (22 -> 29 from
+N = 25 to 1024 at solver_tol 1e-8; docs/sd_scale_solve.md section 2).
 ``preconditioner = "pairs"`` replaces M0 by the inverse of a sparse two-sphere far-field
 resistance R2 of the close pairs, which takes about 30 % of the iterations away (section 2a).
 
@@ -133,7 +134,8 @@ class FarOperator:
 
 
 def gmres(matvec, residual, c, x0=None, *, tol, restart=50, max_iter=500, what="iterative solve"):
-    """Restarted GMRES for T x = c, lockstep over the columns of c (n,) or (n, m).
+    """Restarted GMRES (Saad & Schultz 1986, SIAM J. Sci. Stat. Comput. 7, 856) for T x = c,
+    lockstep over the columns of c (n,) or (n, m).
 
     ``matvec(V)`` (n, q) -> (T V, A V) with A any linear map to n-vectors (its images are accumulated as
     A x alongside x, so that ``residual(x, A x)`` (n, q) gives c - T x without a further product).
