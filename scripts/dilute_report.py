@@ -68,14 +68,16 @@ def main() -> None:
     if args.ensemble:
         n = args.ensemble // 2
         print(f"\n## Trajectory ensemble ({2 * n} trajectories per point, R = 10) against the semi-analytic values\n")
-        print("| zeta | nu | k: ensemble | k: semi | n1: ensemble | n1: semi | n2: ensemble | n2: semi | time |")
-        print("|---|---|---|---|---|---|---|---|---|")
+        print("| zeta | nu | k: ensemble | k: semi | n1: ensemble | n1: semi | n2: ensemble | n2: semi | "
+              "(ensemble - semi)/err: k, n1, n2 | time |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
         for (zeta, nu), r in rows.items():
             t0 = time.perf_counter()
             e = ensemble(pf, zeta, nu, n_contact=n, n_open=n, r_in=10.0, seed=2)
             dt = time.perf_counter() - t0
-            print(f"| {zeta:g} | {nu:g} | {e.k:.4f} ± {e.k_err:.4f} | {r['k']:.4f} | {e.n1:.5f} ± {e.n1_err:.5f} | "
-                  f"{r['n1']:.5f} | {e.n2:.5f} ± {e.n2_err:.5f} | {r['n2']:.5f} | {dt:.0f} s |")
+            z = " / ".join(f"{(getattr(e, q) - r[q]) / getattr(e, f'{q}_err'):+.1f}" for q in ("k", "n1", "n2"))
+            print(f"| {zeta:g} | {nu:g} | {e.k:.4f} ± {e.k_err:.2g} | {r['k']:.4f} | {e.n1:.6f} ± {e.n1_err:.2g} | "
+                  f"{r['n1']:.6f} | {e.n2:.6f} ± {e.n2_err:.2g} | {r['n2']:.6f} | {z} | {dt:.0f} s |")
     print(f"\nPair-function set-up (once per process): {t_setup:.2f} s")
 
 

@@ -118,14 +118,29 @@ def trajectory_integral(pf: PairFunctions, cs: ContactScalars, c: float, nu: flo
     return total, True
 
 
+def stratified_variance(vals: np.ndarray) -> np.ndarray:
+    """Variance of the mean of n stratified samples (one uniform point in each of n equal strata,
+    in order), per column of ``vals`` (n,) or (n, q): sum (y_{i+1} - 2 y_i + y_{i-1})^2 /
+    (6 n (n - 2)). Each second difference has expectation zero for a linear trend and variance
+    sigma_{i-1}^2 + 4 sigma_i^2 + sigma_{i+1}^2, about 6 sigma^2 (docs/dilute.md section 7); the
+    first differences' estimate counts the trend as variance (7 times too large for a linear one)."""
+    vals = np.asarray(vals, dtype=float)
+    n = vals.shape[0]
+    if n < 3:
+        raise ValueError(f"stratified_variance needs at least 3 strata, got {n}")
+    d2 = vals[2:] - 2.0 * vals[1:-1] + vals[:-2]
+    return (d2 ** 2).sum(axis=0) / (6.0 * n * (n - 2))
+
+
 def ensemble(pf: PairFunctions, zeta: float, nu: float, n_contact: int = 200, n_open: int = 200,
              r_in: float = 30.0, seed: int = 0, rtol: float = 1e-9) -> EnsembleResult:
     """k, N1/c^2, N2/c^2 from sampled trajectories (s < r_in) plus the analytic bulk beyond r_in.
 
     Stratified sampling: C = C_c v (contact trajectories) and C = C_c + (r_in^2 - C_c) v^3 (open
-    ones; v^3), one uniform point per stratum of v; the error is estimated from the differences of
-    neighbouring strata, var = sum (y_{i+1} - y_i)^2 / (2 n^2), an upper bound (it counts the
-    trend between strata as variance; derivation in docs/dilute.md section 7)."""
+    ones; v^3), one uniform point per stratum of v; the error from the second differences of
+    neighbouring strata, var = sum (y_{i+1} - 2 y_i + y_{i-1})^2 / (6 n (n - 2)), which a linear
+    trend across the strata does not bias (derivation and check in docs/dilute.md section 7).
+    At least 3 trajectories per population."""
     rng = np.random.default_rng(seed)
     cs = ContactScalars.at(zeta)
     c_c = pf.c_contact(math.log(zeta))
@@ -144,8 +159,7 @@ def ensemble(pf: PairFunctions, zeta: float, nu: float, n_contact: int = 200, n_
             vals.append(0.5 * dcdv * integral)  # flux density dC/2
         vals = np.array(vals)
         est += vals.mean(axis=0)
-        d = np.diff(vals, axis=0)
-        var += (d ** 2).sum(axis=0) / (2.0 * n * n) if n > 1 else 0.0
+        var += stratified_variance(vals)
     total = 2.0 * PREF * est  # x2: the lower half-plane
     err = 2.0 * PREF * np.sqrt(var)
     # beyond r_in: the analytic bulk of the same populated regions, and the sheet's far part

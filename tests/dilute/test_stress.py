@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from scipy.integrate import quad
 
@@ -104,3 +105,39 @@ def test_extremes_are_finite_and_ordered():
 def test_bad_points_raise(zeta, nu, msg):
     with pytest.raises(InputError, match=msg):
         compute(zeta, nu)
+
+
+@pytest.mark.parametrize("f", [lambda v: 2.0 + 3.0 * v, lambda v: np.sin(4.0 * v) + v ** 3],
+                         ids=["linear", "smooth"])
+def test_the_stratified_error_is_unbiased_where_first_differences_are_7x_too_large(f):
+    """One uniform point in each of n equal strata: over 4000 replicates the mean of
+    stratified_variance equals the observed variance of the estimate to 5 %; the first
+    differences' estimator (the ensemble's old one) is 7 (n - 1)/n times too large for a line."""
+    from monostress.dilute.ensemble import stratified_variance
+
+    n, reps = 40, 4000
+    rng = np.random.default_rng(5)
+    v = (np.arange(n)[None, :] + rng.random((reps, n))) / n
+    y = f(v)
+    observed = y.mean(axis=1).var(ddof=1)
+    estimated = np.array([stratified_variance(row) for row in y])
+    assert estimated.mean() == pytest.approx(observed, rel=0.05)
+    first = (np.diff(y, axis=1) ** 2).sum(axis=1) / (2.0 * n * n)
+    if f(0.5) == 3.5:                                # the line: the first differences' bias is exact
+        assert first.mean() / observed == pytest.approx(7.0 * (n - 1) / n, rel=0.05)
+    else:
+        assert first.mean() > 3.0 * observed
+    with pytest.raises(ValueError, match="at least 3"):
+        stratified_variance(y[0, :2])
+
+
+@pytest.mark.slow
+def test_the_ensemble_error_matches_its_scatter_over_seeds(pf):
+    """24 seeds of 60 + 60 trajectories (zeta = 1e-2, nu = 0; about 100 s): the mean reported
+    error of k, n1, n2 is the standard deviation of the 24 estimates to within the sampling
+    error of a standard deviation from 24 values (about 15 %; measured 1.04-1.08)."""
+    runs = [ensemble(pf, 1e-2, 0.0, n_contact=60, n_open=60, r_in=10.0, seed=s) for s in range(24)]
+    for q in ("k", "n1", "n2"):
+        scatter = np.std([getattr(e, q) for e in runs], ddof=1)
+        reported = np.mean([getattr(e, f"{q}_err") for e in runs])
+        assert 0.7 < reported / scatter < 1.4, (q, reported, scatter)
