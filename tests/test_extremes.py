@@ -73,6 +73,9 @@ def test_dilute_finite_and_monotone_in_friction(zeta):
     ks = [r["k"] for r in out]
     assert all(b >= a - 1e-9 for a, b in itertools.pairwise(ks)), ks
     assert abs(ks[1] - ks[0]) < 1e-3 and abs(ks[3] - ks[2]) < 3e-3
+    if zeta == 0.1:     # a regression pin: the table of docs/dilute.md section 6 (the trajectory
+        # ensemble of section 7 is the independent route to it, within 1.2 sigma)
+        assert ks[0] == pytest.approx(2.45992, abs=1e-5) and ks[-1] == pytest.approx(2.58734, abs=1e-5)
 
 
 def test_dilute_n1_vanishes_as_zeta_approaches_the_critical_gap():

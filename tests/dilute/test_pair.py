@@ -75,7 +75,8 @@ def test_critical_roughness_two_routes(pf):
     c_here = offset_squared_direct(pf, u)
     slope = (offset_squared_direct(pf, u + 1e-3) - offset_squared_direct(pf, u - 1e-3)) / 2e-3
     assert abs(c_here / slope) < 1e-7  # root of route 2 within 1e-7 in ln(s_min - 2)
-    assert crit == pytest.approx(4.4099e-5, rel=1e-4)  # not the paper's 2.1e-4: docs/dilute.md 4
+    # a regression pin of the value both routes give (not the paper's 2.1e-4: docs/dilute.md 4)
+    assert crit == pytest.approx(4.4099e-5, rel=1e-4)
 
 
 def test_critical_roughness_sensitivity():

@@ -58,7 +58,9 @@ def test_ensemble_agrees_with_semi_analytic_full(pf, zeta, nu):
 def test_smooth_sphere_coefficients(pf):
     """Smooth spheres, C = 1 on closed orbits: k = (10/3) int J~ q s ds = 3.669; the paper's
     printed prefactor 20/3 would give 7.34, its "approximately 7.4" (eq. 2.11). The 3D
-    Batchelor-Green form with q = 1, 5/2 + (15/2) int J s^2 ds, gives 5.00 (docs/physics.md 9)."""
+    Batchelor-Green form with q = 1, 5/2 + (15/2) int J s^2 ds, gives 5.00 (docs/physics.md 9).
+    3.6694 and 5.00 are this code's own evaluations (regression pins); the check against the
+    paper is 2k = its printed 7.4."""
     k = smooth_coefficient()
     assert k == pytest.approx(3.6694, abs=2e-4)
     assert 2 * k == pytest.approx(7.4, abs=0.1)

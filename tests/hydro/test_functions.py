@@ -63,6 +63,14 @@ def test_townsend_near_field_forms(data_dir):
             assert np.all(diff < dc + 0.4 * xi), (fam + pair, diff.max())
 
 
+#: ptp over s <= 2.01 of (our function - the FSD table), measured (2026-12-18).
+FSD_SPREAD = {"XA11": 0.0189, "XA12": 0.0193, "YA11": 0.0102, "YA12": 0.0111, "YB11": 0.00787,
+              "YB12": 0.00878, "XC11": 0.00222, "XC12": 0.00116, "YC11": 0.00715, "YC12": 0.00564,
+              "XG11": 0.0127, "XG12": 0.0132, "YG11": 0.00419, "YG12": 0.00477, "YH11": 0.00267,
+              "YH12": 0.00557, "XM11": 0.0058, "XM12": 0.00566, "YM11": 0.00386, "YM12": 0.00363,
+              "ZM11": 0.00021, "ZM12": 0.0017}
+
+
 def test_jeffrey_based_fsd_table_singular_structure(data_dir):
     """The FSD/JFSD table is Jeffrey's exact resistance MINUS that code's two-body far-field
     part, which is smooth. Near contact (s <= 2.01) our functions minus the table must
@@ -79,7 +87,11 @@ def test_jeffrey_based_fsd_table_singular_structure(data_dir):
               "YH": 8 / 6, "XM": 10 / 9, "YM": 10 / 9, "ZM": 10 / 9}
     for col in df.columns[1:]:
         diff = v[col] * to_6pi[col[:2]] - df[col].to_numpy()[near]
-        assert np.ptp(diff) < 0.025, (col, np.ptp(diff))  # measured <= 0.019; spans up to 2480
+        # each column against 1.5 times its own measured spread (0.0002 ... 0.019, where the
+        # functions span up to 2480). For XC and ZM, which are regular at contact and vary by
+        # only 0.003-0.008 here, this is a regression bound on the table's far-field part rather
+        # than a check of singular structure.
+        assert np.ptp(diff) < 1.5 * FSD_SPREAD[col], (col, np.ptp(diff))
 
 
 def _bispherical_xa(s):
@@ -159,7 +171,9 @@ def test_batchelor_green_contact_limits():
 def test_far_field_series_term_by_term():
     """Batchelor & Green (1972) far-field series of A and B (as quoted by later authors and
     checked against the Lamb mobility table, tests/data/README.md) and our exact-rational
-    K, L, M series (docs/hydro.md section 5.6, independently computed), coefficient of s^-k."""
+    K, L, M series, coefficient of s^-k. The K, L, M coefficients are computed here from the
+    twin-multipole series (docs/hydro.md section 5.6; no verified literature source): for them
+    this is a regression pin, checked in part by the analytic J3 cancellations."""
     fs = far_series(30)
     bg = {
         "A": {3: 5, 5: -8, 6: 25, 8: -35, 9: 125, 10: -102, 11: Fr(25, 2)},

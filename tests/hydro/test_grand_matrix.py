@@ -88,8 +88,8 @@ What each test asserts
   either sphere agree with evaluate() to 1e-10 relative; the g/h tensor forms hold exactly.
 * test_lamb_table: each of the 22 equal-sphere rows of Townsend's Lamb's-method table is
   reproduced within rtol 1e-5, atol 1e-7 for every U, Omega and S entry (E3 at s' = 2.10:
-  rtol 5e-5, see above); test_lamb_sign_convention: with the applied-force reading (S sign
-  flipped) the F rows do not fit, so the table's F and T really are hydrodynamic.
+  rtol 5e-5, see above); the table's stresslets fix its F and T as hydrodynamic (an applied
+  unit force gives the same velocities with the opposite sign, but also the stresslets negated).
 """
 
 from __future__ import annotations
@@ -457,7 +457,7 @@ def test_lamb_rows_present():
 @pytest.mark.parametrize("s,case,ref", LAMB_ROWS, ids=[f"{s}-{c}" for s, c, _ in LAMB_ROWS])
 def test_lamb_table(s, case, ref):
     R = grand_resistance(s, [1.0, 0.0, 0.0])       # sphere 1 at -x, sphere 2 at +x
-    if case[0] in "FT":                            # unit HYDRODYNAMIC force/torque
+    if case[0] in "FT":                            # unit HYDRODYNAMIC force/torque (module docstring)
         sphere, comp = int(case[1]), int(case[2]) - 1
         f = np.zeros(12)
         f[(iU if case[0] == "F" else iW)(sphere).start + comp] = 1.0
@@ -469,17 +469,3 @@ def test_lamb_table(s, case, ref):
     bad = ~(np.abs(mine - ref) <= 1e-7 + rtol * np.abs(ref))
     assert not bad.any(), (f"{case} at s'={s}: columns {np.flatnonzero(bad)} "
                            f"mine {mine[bad]} table {ref[bad]}")
-
-
-def test_lamb_sign_convention():
-    """The other sign reading (unit APPLIED force/torque, S unchanged) must not fit."""
-    for s, case, ref in LAMB_ROWS:
-        if case[0] not in "FT" or not np.any(ref[12:]):
-            continue
-        R = grand_resistance(s, [1.0, 0.0, 0.0])
-        f = np.zeros(12)
-        f[(iU if case[0] == "F" else iW)(int(case[1])).start + int(case[2]) - 1] = -1.0
-        v, st = solve_forced(R, f)   # applied +1: U - U_inf = -v would be the U columns
-        s_applied = np.concatenate([townsend5(to33(st[iS(1)])), townsend5(to33(st[iS(2)]))])
-        assert np.allclose(-v, ref[:12], rtol=1e-5, atol=1e-7)       # velocities cannot tell
-        assert np.abs(s_applied - ref[12:]).max() > 0.5 * np.abs(ref[12:]).max()

@@ -323,8 +323,10 @@ def test_fast_path_matches_the_reference_route(case):
     (real_space + reciprocal_space kernels, numpy tables, numpy assembly; the pre-fusion code)
     for every tol in {1e-6, 1e-8, 1e-10}, both k0 conventions and both layouts: 1e-12 relative
     (max |difference| / max |entry|; measured 1.9e-15). The set-ups: the same wave vectors,
-    cut-offs and constants exactly, the same coefficient tables to 1e-14. (Cases 0-2, N <= 7,
-    are in the ``kernels`` subset.)"""
+    cut-offs and constants exactly (both come from the same code, so these lines guard only the
+    cache of ``ewald_setup``; the constants are checked independently by the Epstein-zeta and
+    direct-sum tests), and the coefficient tables, numba against numpy, to 1e-14. (Cases 0-2,
+    N <= 7, are in the ``kernels`` subset.)"""
     pos, box, g = _fast_vs_reference_cases()[case]
     for tol in (1e-6, 1e-8, 1e-10):
         ff.ewald_setup.cache_clear()

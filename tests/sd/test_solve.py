@@ -287,7 +287,7 @@ def test_none_is_lubrication_plus_isolated_spheres():
         e = sv.solve(pos * lam, box * lam, 0.0)
         o = sv.solve(pos * lam, box * lam, 0.0, far_field="none")
         diffs.append(abs(e.eta - o.eta) / e.c)
-    assert all(b < a for a, b in zip(diffs[1:], diffs[2:])) and diffs[-1] < 1e-3
+    assert all(b < a for a, b in zip(diffs, diffs[1:])) and diffs[-1] < 1e-3
     th, gap = 0.3, 1e-3
     s = 2.0 + gap
     pos2 = np.array([[3.0, 4.0], [3.0 + s * math.cos(th), 4.0 + s * math.sin(th)]])

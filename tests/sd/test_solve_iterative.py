@@ -21,6 +21,11 @@ from monostress.sd.cell import random_configuration
 from monostress.sd.nearfield import _layout_blocks, find_pairs
 
 TOL = 1e-10
+#: The issue's solve-equality criterion is 1e-6 relative at solver_tol 1e-10; what the solves
+#: reach (measured: velocities and stresslets <= 8e-11, contact forces and the fast operator
+#: <= 1.3e-9, the contact tolerance being 10 solver_tol) is held instead, with a margin of about 10.
+SOLVE_EQ = 10 * TOL
+CONTACT_EQ = 100 * TOL
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -75,17 +80,17 @@ def test_iterative_equals_dense_velocities_and_stresslets(n, c, gamma):
     dense = sv.System(pos, box, gamma)
     it = si.IterativeSystem(pos, box, gamma, solver_tol=TOL)
     f = np.random.default_rng(n).normal(size=3 * n)
-    assert rel(it.v_shear, dense.v_shear) <= 1e-6
+    assert rel(it.v_shear, dense.v_shear) <= SOLVE_EQ
     v, vd = it.velocities(f), dense.velocities(f)
-    assert rel(v, vd) <= 1e-6
+    assert rel(v, vd) <= SOLVE_EQ
     sd_ = dense.stresslets(vd, f)
-    assert rel(it.stresslets(v, f), sd_) <= 1e-6                 # from the cached far-field forces
-    assert rel(it.stresslets(v.copy() * (1.0 + 1e-15), f), sd_) <= 1e-6   # by the inner M_ES solve
+    assert rel(it.stresslets(v, f), sd_) <= SOLVE_EQ                 # from the cached far-field forces
+    assert rel(it.stresslets(v.copy() * (1.0 + 1e-15), f), sd_) <= SOLVE_EQ   # by the inner M_ES solve
     rs, rd = sv.result(it, pos, box, f), sv.result(dense, pos, box, f)
-    assert abs(rs.eta - rd.eta) <= 1e-6 * abs(rd.eta)
-    assert rel(rs.sigma, rd.sigma) <= 1e-6
+    assert abs(rs.eta - rd.eta) <= SOLVE_EQ * abs(rd.eta)
+    assert rel(rs.sigma, rd.sigma) <= SOLVE_EQ
     fm = np.random.default_rng(n + 1).normal(size=(3 * n, 4))
-    assert rel(it.response(fm), dense.response(fm)) <= 1e-6
+    assert rel(it.response(fm), dense.response(fm)) <= SOLVE_EQ
     # every solve converged, and the count does not depend on N (about 30 at 1e-10)
     assert max(it.log.iterations) <= 60 and max(it.log.residuals) <= TOL
     assert it.log.solves == 1 + 1 + 1 + 4
@@ -102,14 +107,14 @@ def test_exact_contacts_with_the_iterative_system_equal_dense(n, c, gamma, nu):
     sd_ = ct.solve_contacts(dense, cands, zeta, nu, "exact")
     sf = ct.solve_contacts(it, cands, zeta, nu, "exact")
     assert sd_.active >= 2 and sf.active == sd_.active
-    assert rel(sf.lam, sd_.lam) <= 1e-6
+    assert rel(sf.lam, sd_.lam) <= CONTACT_EQ
     if nu > 0:
-        assert rel(sf.t, sd_.t) <= 1e-6
-    assert rel(sf.force, sd_.force) <= 1e-6
+        assert rel(sf.t, sd_.t) <= CONTACT_EQ
+    assert rel(sf.force, sd_.force) <= CONTACT_EQ
     rs = sv.result(it, pos, box, sf.force, sf.dipole)
     rd = sv.result(dense, pos, box, sd_.force, sd_.dipole)
-    assert abs(rs.eta - rd.eta) <= 1e-6 * abs(rd.eta)
-    assert rel(rs.u, rd.u) <= 1e-6 and rel(rs.stresslet, rd.stresslet) <= 1e-6
+    assert abs(rs.eta - rd.eta) <= CONTACT_EQ * abs(rd.eta)
+    assert rel(rs.u, rd.u) <= CONTACT_EQ and rel(rs.stresslet, rd.stresslet) <= CONTACT_EQ
 
 
 @pytest.mark.parametrize("method", ["paper", "iterated"])
@@ -120,7 +125,7 @@ def test_paper_contacts_with_the_iterative_system_equal_dense(method):
     cands = ct.candidates_among(it.pairs, 1e-3 * (1 + 2e-6))
     sd_ = ct.solve_contacts(dense, cands, 1e-3, 0.5, method)
     sf = ct.solve_contacts(it, cands, 1e-3, 0.5, method)
-    assert sd_.active > 0 and rel(sf.lam, sd_.lam) <= 1e-6 and rel(sf.force, sd_.force) <= 1e-6
+    assert sd_.active > 0 and rel(sf.lam, sd_.lam) <= SOLVE_EQ and rel(sf.force, sd_.force) <= SOLVE_EQ
 
 
 def test_error_follows_solver_tol():
@@ -211,7 +216,7 @@ def test_fast_operator_is_a_drop_in():
     it = si.IterativeSystem(pos, box, gamma, solver_tol=TOL, operator="fast")
     f = np.random.default_rng(5).normal(size=3 * n)
     v, vd = it.velocities(f), dense.velocities(f)
-    assert rel(v, vd) <= 1e-6 and rel(it.stresslets(v, f), dense.stresslets(vd, f)) <= 1e-6
+    assert rel(v, vd) <= CONTACT_EQ and rel(it.stresslets(v, f), dense.stresslets(vd, f)) <= CONTACT_EQ
 
 
 @pytest.mark.parametrize("far_every", [0, 2])
@@ -349,15 +354,15 @@ def test_the_pairs_preconditioner_gives_the_same_solution_in_fewer_iterations(n,
     for kind in ("self", "pairs"):
         it = si.IterativeSystem(pos, box, gamma, solver_tol=TOL, far=far, preconditioner=kind)
         f = np.random.default_rng(n).normal(size=3 * n)
-        assert rel(it.v_shear, dense.v_shear) <= 1e-6
+        assert rel(it.v_shear, dense.v_shear) <= CONTACT_EQ
         v, vd = it.velocities(f), dense.velocities(f)
-        assert rel(v, vd) <= 1e-6
-        assert rel(it.stresslets(v, f), dense.stresslets(vd, f)) <= 1e-6
+        assert rel(v, vd) <= CONTACT_EQ
+        assert rel(it.stresslets(v, f), dense.stresslets(vd, f)) <= CONTACT_EQ
         fm = np.random.default_rng(n + 1).normal(size=(3 * n, 3))
-        assert rel(it.response(fm), dense.response(fm)) <= 1e-6
+        assert rel(it.response(fm), dense.response(fm)) <= CONTACT_EQ
         cands = ct.candidates_among(it.pairs, 1e-3 + 0.04)
         sd_, sf = (ct.solve_contacts(s, cands, 1e-3, 0.5, "exact") for s in (dense, it))
-        assert sd_.active >= 2 and sf.active == sd_.active and rel(sf.force, sd_.force) <= 1e-6
+        assert sd_.active >= 2 and sf.active == sd_.active and rel(sf.force, sd_.force) <= CONTACT_EQ
         its[kind] = np.mean(it.log.iterations[:5])
     assert its["pairs"] <= 0.8 * its["self"], its
 
