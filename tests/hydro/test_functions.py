@@ -166,6 +166,9 @@ def test_batchelor_green_contact_limits():
     assert np.all(np.diff(w["B"]) < 0) and np.all(w["B"] < 0.4059)
     assert np.all(np.diff(w["L"]) < 0) and np.all(np.diff(w["M"]) > 0)
     assert 1.09 < w["M"][0] < 1.11 and 0.17 < w["L"][0] < 0.18
+    # and B at xi = 1e-9 is what the two-term contact form B = (4 n1 L + 4 n0)/(d1 L + d0) gives
+    # from the lubrication constants (derived in docs/physics.md section 7.2)
+    assert v["B"][1] == pytest.approx(0.36280, abs=1e-5)
 
 
 def test_far_field_series_term_by_term():
