@@ -396,9 +396,10 @@ def test_local_problem_unique_iff_friction_below_the_coupling_bound():
     """One contact's own 2 x 2 problem (docs/sd_scale_solve.md section 5, "Why friction
     cycles"): with nu |D_nt| < D_nn an approaching contact has exactly one Coulomb solution and
     _local returns it; with nu |D_nt| > D_nn friction can wedge a contact shut: many random
-    problems have two or more solutions (an opening contact both open and closed)."""
+    problems have two or more solutions (an opening contact both open and closed), and for an
+    approaching contact _local returns one of them (never its frictionless fallback)."""
     rng = np.random.default_rng(11)
-    unique_checked = several = 0
+    unique_checked = several = beyond_checked = 0
     for _ in range(4000):
         rn, rt, a, c, d, nu = _random_local_problem(rng)
         sols = _local_solutions(rn, rt, a, c, d, nu)
@@ -410,7 +411,11 @@ def test_local_problem_unique_iff_friction_below_the_coupling_bound():
                 unique_checked += 1
         elif nu * abs(c) > a * (1.0 + 1e-9):
             several += len(sols) >= 2
-    assert unique_checked > 500 and several > 50
+            if rn < 0.0:                                  # _local's contract: an approaching contact
+                lam, q = ct._local(rn, rt, a, c, d, nu)  # one of the solutions, whichever branch
+                assert any((lam, q) == pytest.approx(s, rel=1e-9, abs=1e-12) for s in sols), (sols, lam, q)
+                beyond_checked += 1
+    assert unique_checked > 500 and several > 50 and beyond_checked > 500
 
 
 def test_local_closed_finds_a_closed_solution_of_an_opening_contact_exactly_when_one_exists():
