@@ -526,7 +526,8 @@ def test_isolated_sphere_limits():
     ("spheres"), Z(1/2) = -3.900265, Z(3/2) = 9.033622; rotation: 1/(8 pi) - Z(3/2)/(16 pi L^3);
     both to 1e-10 relative. Stresslet: 3/(20 pi) + c3/L^3 + c5/L^5 exactly (homogeneous r^-3
     and r^-5 terms): c3, c5 fitted at L = 10, 20 predict L = 40, 80 to 1e-10 relative, and
-    the diagonal tends to 3/(20 pi).
+    the diagonal tends to 3/(20 pi); the lattice part c3/L^3 + c5/L^5 equals the plain image
+    sum's.
     """
     z12, z32 = epstein_square(0.5), epstein_square(1.5)
     fits = {}
@@ -546,6 +547,11 @@ def test_isolated_sphere_limits():
         full = fits[box].ravel() + np.eye(3).ravel() * 3 / (20 * PI)
         assert np.abs(pred - fits[box].ravel()).max() < 1e-10 * np.abs(full).max()
     assert np.abs(fits[80.0]).max() < 2e-6
+    # the stresslet's lattice part itself by the independent route, the plain image sum
+    # (grand_mobility_direct): equal to 1e-5 of it at L = 10 and 20 (measured 7e-7)
+    for box in (10.0, 20.0):
+        direct = ff.grand_mobility_direct(np.zeros((1, 2)), box, 0.0)[3:, 3:] - np.eye(3) * 3 / (20 * PI)
+        assert np.abs(direct - fits[box]).max() < 1e-5 * np.abs(fits[box]).max()
 
 
 # --------------------------------------------------------------------------------------------
