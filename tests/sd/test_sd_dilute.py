@@ -37,7 +37,9 @@ def test_low_concentration_matches_dilute_theory_reduced():
     out = simulate(C, ZETA, 0.0, 25, strain=20.0, seed=1, discard=2.0, block=4.5)
     s = out.summary
     assert s["nblocks"] == 4 and s["overlap_corrections"] >= 0
-    # measured here: 1.1975 +- 0.0045 against 1.1929 (ours) and 1.2140 (the paper's convention)
+    # measured here: 1.1975 +- 0.0045 against 1.1929 (ours) and 1.2140 (the paper's convention).
+    # With four blocks, 3 sigma spans k from about 1.3 to 3.6: this is the CI-sized smoke check;
+    # the arbitration of the two conventions (exclude_paper) is the slow test's.
     _check([s["eta"]], [s["eta_err"]], theory["k"], theory["k_paper"], nsigma=3.0, exclude_paper=False)
 
 
