@@ -18,6 +18,7 @@ what the solver's tolerance leaves (at nu = 0 the solve ignores its start: no te
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import numpy as np
@@ -38,17 +39,18 @@ def main() -> int:
     ap.add_argument("--steps", type=int, default=10)
     ap.add_argument("--friction-solver", choices=spec.FRICTION_SOLVERS, default=None,
                     help="the run's friction_solver instead of its own")
-    ap.add_argument("--nu", type=float, default=None, help="friction coefficient instead of the run's "
-                                                            "(0.5: the control)")
+    ap.add_argument("--nu", type=float, default=None, help="friction coefficient (> 0) instead of the "
+                                                            "run's (0.5: the control)")
     a = ap.parse_args()
     with np.load(a.checkpoint) as z:
         sig, at, given = checkpoint.configuration(z)
     nu = sig["nu"] if a.nu is None else a.nu
+    if nu <= 0:
+        print("--nu: must be > 0 (without friction the contact problem has one solution and the solve "
+              "ignores its start, so there is nothing to compare)", file=sys.stderr)
+        return 2
     if a.friction_solver:
         given["friction_solver"] = a.friction_solver
-    if nu == 0:
-        given.pop("friction_solver", None)
-        given.pop("friction_relaxation", None)
     s = spec.SETTINGS.validate(given)
     own = s.friction_solver
     other = "cascade" if own == "plain" else "plain"
@@ -59,10 +61,8 @@ def main() -> int:
 
     def solve_contacts(system, ct, *args, **kw):
         sol = solve(system, ct, *args, **kw)
-        pending[:] = [("other", solve(system, ct, *args, **{**kw, "friction_solver": other})) if nu > 0 else
-                      ("other", sol),      # without friction the solvers are the same
+        pending[:] = [("run", sol), ("other", solve(system, ct, *args, **{**kw, "friction_solver": other})),
                       ("zero start", solve(system, ct, *args, **{**kw, "start": None}))]
-        pending.insert(0, ("run", sol))
         return sol
 
     def result_(system, pos, box, f, dipole=None, *args, **kw):

@@ -58,22 +58,19 @@ SWEEPS="$SWEEPS dense_plain_a:100 dense_plain_b:100 dense_relax:100"
 # c = 0.72 and 0.74 from the disordered start over 60 strain units (the ordered state's eta)
 SWEEPS="$SWEEPS dense_long_a:100 dense_long_b:100"
 
-if [ -n "$ONLY" ]; then          # every name must be a config of the study
+todo=$SWEEPS
+if [ -n "$ONLY" ]; then          # the given configs, in the given order; each must be one of the study's
+    todo=""
     for cfg in ${ONLY//,/ }; do
-        case " $SWEEPS " in *" $cfg:"*) ;; *) echo "--only: $cfg is not a config of this script" >&2; exit 2 ;; esac
+        item=$(printf '%s\n' $SWEEPS | grep -x "$cfg:[0-9]*") \
+            || { echo "--only: $cfg is not a config of this script" >&2; exit 2; }
+        todo="$todo $item"
     done
 fi
 if [ "$FIGURES_ONLY" = 0 ]; then
     if [ -z "$ONLY" ]; then
         "$MS" sweep configs/tradeoff_dense.toml --store results/tradeoff_dense -j "$JOBS" \
             || { echo "sweep tradeoff_dense: exit $?" >&2; status=1; }
-    fi
-    todo=$SWEEPS
-    if [ -n "$ONLY" ]; then          # the given configs, in the given order
-        todo=""
-        for cfg in ${ONLY//,/ }; do
-            for item in $SWEEPS; do [ "${item%%:*}" = "$cfg" ] && todo="$todo $item"; done
-        done
     fi
     for item in $todo; do
         cfg=${item%%:*}; every=${item##*:}
@@ -94,8 +91,9 @@ fi
 # the finite-size series: the fast-preset runs (their strain, blocks and solver are scaled with N
 # by design; the figure keeps each preset's runs apart by itself, and the selection says which
 # protocol is drawn), the dense regime: its N = 400 runs (preset paper with their own overrides;
-# not the fast finite-size runs; the stress parts of the same runs), the cluster statistics: the N = 1024 runs (the other cells' runs
-# carry them too, but drawn together their protocols make dozens of series)
+# not the fast finite-size runs; the stress parts of the same runs), the cluster statistics: the
+# N = 1024 runs (the other cells' runs carry them too, but drawn together their protocols make
+# dozens of series)
 for fig in parts finite-size dense cluster-distribution; do
     case "$fig" in
         finite-size) select=(--where fidelity=fast) ;;
