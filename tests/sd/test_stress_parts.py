@@ -12,7 +12,7 @@ import pytest
 from monostress.sd import simulate as sim
 from monostress.sd.cell import random_configuration
 from monostress.sd.contact import candidates, solve_contacts
-from monostress.sd.solve import STRESS_PARTS, System, result
+from monostress.sd.solve import STRESS_PARTS, System, pair_force_terms, result
 from monostress.sd.spec import PARTS
 
 SOLVENT = {"eta": 1.0, "n1": 0.0, "n2": 0.0}
@@ -53,3 +53,27 @@ def test_force_free_part_is_the_stress_without_contacts_and_vanishes_parts_witho
     none = result(system, conf.pos, conf.L, np.zeros_like(sol.force), parts=True)
     assert none.parts["contact_hydro"] == (0.0, 0.0, 0.0) and none.parts["contact_force"] == (0.0, 0.0, 0.0)
     assert none.parts["solvent"] == (1.0, 0.0, 0.0)
+
+
+def test_net_contact_stress_of_a_touching_pair_vanishes_linearly_with_its_gap():
+    # An internal force of a rigid body carries no stress: the stresslets' response to a normal
+    # pair force cancels its direct dipole as the pair becomes rigid (gap h -> 0; docs/sd.md
+    # section 3). Measured: contact_hydro + contact_force = (4.07 h) x contact_force, the same
+    # ratio in eta, N1 and N2 (both parts are proportional to n n).
+    box, theta = 20.0, 0.5
+    n = np.array([np.cos(theta), np.sin(theta)])
+    ratios = {}
+    for h in (1e-2, 1e-3, 1e-4):
+        pos = np.array([[5.0, 5.0], [5.0, 5.0] + (2.0 + h) * n])
+        system = System(pos, box, 0.0)
+        f, dipole = pair_force_terms(pos, box, 0.0, (np.array([0]), np.array([1]), -n[None, :]), torques=False)
+        res = result(system, pos, box, f, dipole, parts=True)
+        dip = np.array(res.parts["contact_force"])
+        net = np.array(res.parts["contact_hydro"]) + dip
+        assert np.all(np.abs(dip) > 1e-4)
+        ratios[h] = net / dip
+        np.testing.assert_allclose(ratios[h], ratios[h][0], rtol=1e-2)   # one ratio for eta, N1, N2
+    assert 0.0 < ratios[1e-4][0] < 5e-4
+    # first order in h: the ratio falls tenfold per decade of the gap, to 2 % at the smallest
+    assert ratios[1e-3][0] / ratios[1e-4][0] == pytest.approx(10.0, rel=0.02)
+    assert ratios[1e-2][0] / ratios[1e-3][0] == pytest.approx(10.0, rel=0.1)
