@@ -7,7 +7,12 @@ trajectory by :func:`monostress.trajectory.read_trajectory`): ``monostress show`
   grey), each with a tick at its orientation angle, and the contact network: a segment between
   the centres of every force-carrying contact (through the boundary by the nearest image), its
   width proportional to the normal force, sticking contacts solid black, sliding ones dashed red;
-  the title gives N, c, the strain, the tilt and the instantaneous eta and N1.
+  the title gives N, c, the strain, the tilt and the instantaneous eta and N1. With
+  ``colour="psi6"`` (or ``"psi4"``) the spheres are coloured by their local bond-orientational
+  order instead (:func:`monostress.sd.structure.local_bond_order`): the hue is the orientation
+  of the local six-fold (four-fold) order, arg psi_p / p (a cyclic colour map over 60 (90)
+  degrees), faded to pale grey as |psi_p| goes to 0, so ordered domains show as patches of one
+  colour (:func:`order_colours`).
 * :func:`movie` -- every frame drawn in turn into an .mp4 (ffmpeg, the binary of
   ``imageio-ffmpeg``) or a .gif (pillow), with one line-width scale for the whole movie.
 
@@ -39,6 +44,10 @@ STICKING_STYLE = {"color": "black", "linestyle": "solid"}
 SLIDING_STYLE = {"color": "#d62728", "linestyle": (0, (2.0, 1.2))}
 MIN_WIDTH, MAX_WIDTH = 0.6, 4.5          # points: a vanishing and the largest normal force
 MOVIE_SUFFIXES = (".mp4", ".gif")
+#: what the spheres are coloured by: their cluster, or their local p-fold bond order
+COLOURINGS = ("cluster", "psi4", "psi6")
+ORDER_CMAP = "hsv"         # cyclic: the orientation arg(psi_p) / p wraps at 2 pi / p
+ORDER_PALE = 0.93          # grey level of a sphere without local order (|psi_p| = 0)
 RADIUS = 1.0
 NEIGHBOUR_GAP = 1.5      # clusters with spheres closer than this gap get different colours
 ASPECT = 1.13            # figure height / width: the square axes, the title above, the legend below
@@ -96,6 +105,18 @@ def cluster_colours(labels: np.ndarray, neighbours: np.ndarray | None = None) ->
     return [SINGLE_COLOUR if size[c] == 1 else CLUSTER_COLOURS[colour[c]] for c in labels.tolist()]
 
 
+def order_colours(psi: np.ndarray) -> np.ndarray:
+    """RGB (N, 3) of local orders psi_p (complex): the cyclic map at arg(psi_p) / (2 pi), blended
+    with pale grey in proportion 1 - |psi_p|."""
+    from matplotlib import colormaps
+
+    psi = np.asarray(psi, dtype=complex)
+    phase = (np.angle(psi) / (2.0 * math.pi)) % 1.0
+    rgb = colormaps[ORDER_CMAP](phase)[:, :3]
+    w = np.clip(np.abs(psi), 0.0, 1.0)[:, None]
+    return w * rgb + (1.0 - w) * ORDER_PALE
+
+
 def _image_shifts(L: float, tilt: float) -> list[tuple[int, int, np.ndarray]]:
     """(m1, m2, shift) of the primary cell and its eight neighbours, m1 b1 + m2 b2."""
     return [(m1, m2, np.array([(m1 + m2 * tilt) * L, m2 * L])) for m2 in (-1, 0, 1) for m1 in (-2, -1, 0, 1, 2)
@@ -103,12 +124,13 @@ def _image_shifts(L: float, tilt: float) -> list[tuple[int, int, np.ndarray]]:
 
 
 def draw(frame: Frame, ax=None, images: bool = True, *, scale: float | None = None, margin: float | None = None,
-         title: bool = True, legend: bool = True):
+         title: bool = True, legend: bool = True, colour: str = "cluster", contacts: bool = True):
     """Draw one frame on ``ax`` (a new figure on an Agg canvas if None) and return the axes.
 
     ``images``: also the periodic images within ``margin`` of the cell (default 0.2 L, at least
     3 radii). ``scale``: the normal force drawn at the largest line width (default: the
-    frame's 99th percentile)."""
+    frame's 99th percentile). ``colour``: one of :data:`COLOURINGS` (module docstring).
+    ``contacts``: draw the contact network (and its legend entries)."""
     from matplotlib.collections import EllipseCollection, LineCollection
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
@@ -116,6 +138,9 @@ def draw(frame: Frame, ax=None, images: bool = True, *, scale: float | None = No
     from .sd.cell import cluster_labels, pair_displacements
     from .sd.lattice import minimum_image
 
+    if colour not in COLOURINGS:
+        raise InputError(f"colour = {colour!r}: allowed {', '.join(COLOURINGS)}", key="colour", value=colour,
+                         allowed=", ".join(COLOURINGS))
     if ax is None:
         ax = new_axes()
     L, tilt = float(frame.box), float(frame.tilt)
@@ -126,8 +151,18 @@ def draw(frame: Frame, ax=None, images: bool = True, *, scale: float | None = No
     labels = cluster_labels(pos, L, tilt, 0.1) if n else np.zeros(0, dtype=np.int64)
     pi, pj, pd = pair_displacements(pos, L, tilt)
     close = np.hypot(pd[:, 0], pd[:, 1]) < 2.0 * RADIUS + NEIGHBOUR_GAP
-    colours = np.array(cluster_colours(labels, np.stack([pi[close], pj[close]], axis=1)), dtype=object)
     nclusters = int(labels.max()) + 1 if n else 0
+    order = None
+    if colour == "cluster":
+        colours = np.array(cluster_colours(labels, np.stack([pi[close], pj[close]], axis=1)), dtype=object)
+    else:
+        from .sd.structure import local_bond_order
+
+        p_fold = int(colour[3:])
+        psi = local_bond_order(pos, L, tilt, p_fold)[0] if n else np.zeros(0, complex)
+        order = (p_fold, float(abs(psi.mean())) if n else 0.0, float(np.abs(psi).mean()) if n else 0.0)
+        colours = np.empty(n, dtype=object)
+        colours[:] = [tuple(c) for c in order_colours(psi)]
 
     def discs(centres, cols, gid, alpha, z):
         coll = EllipseCollection(np.full(len(centres), 2 * RADIUS), np.full(len(centres), 2 * RADIUS),
@@ -161,10 +196,11 @@ def draw(frame: Frame, ax=None, images: bool = True, *, scale: float | None = No
     # boundary its other end, from the image of centre i to centre j; both clipped to the cell
     from matplotlib.patches import Rectangle
 
-    ci = np.asarray(frame.contact_i, dtype=np.int64)
-    cj = np.asarray(frame.contact_j, dtype=np.int64)
-    lam = np.asarray(frame.lam, dtype=float)
-    stick = np.asarray(frame.sticking, dtype=bool)
+    keep = slice(None) if contacts else slice(0)
+    ci = np.asarray(frame.contact_i, dtype=np.int64)[keep]
+    cj = np.asarray(frame.contact_j, dtype=np.int64)[keep]
+    lam = np.asarray(frame.lam, dtype=float)[keep]
+    stick = np.asarray(frame.sticking, dtype=bool)[keep]
     scale = scale if scale is not None else force_scale([frame])
     d = minimum_image(pos[cj] - pos[ci], L, tilt) if len(ci) else np.zeros((0, 2))
     seg = np.stack([pos[ci], pos[ci] + d], axis=1) if len(ci) else np.zeros((0, 2, 2))
@@ -219,17 +255,23 @@ def draw(frame: Frame, ax=None, images: bool = True, *, scale: float | None = No
     ax.tick_params(labelsize="small")
     if title:   # plain text (mathtext would be parsed again for every frame of a movie)
         c = n * math.pi / L ** 2
-        ax.set_title(f"N = {n}, c = {c:.3g}, strain γ = {frame.strain:.3f} (tilt {tilt:+.3f}), step {frame.step}\n"
-                     f"η/μ = {frame.eta:.4g},  N₁/(μ γ̇) = {frame.n1:+.4g},  {len(ci)} contacts,  "
-                     f"{nclusters} clusters (⟨m⟩ = {n / max(nclusters, 1):.3g})".replace("-", "−"),
-                     fontsize="medium")
+        tail = (f"{nclusters} clusters (⟨m⟩ = {n / max(nclusters, 1):.3g})" if order is None else
+                f"ψ{order[0]}: global {order[1]:.2f}, local {order[2]:.2f}")
+        ax.set_title((f"N = {n}, c = {c:.3g}, strain γ = {frame.strain:.3f} (tilt {tilt:+.3f}), step {frame.step}\n"
+                      f"η/μ = {frame.eta:.4g},  N₁/(μ γ̇) = {frame.n1:+.4g},  {len(frame.contact_i)} contacts,  {tail}"
+                      ).replace("-", "−"), fontsize="medium")
     if legend:
         handles = [Line2D([], [], lw=2.2, **STICKING_STYLE, label=f"sticking contact ({int(stick.sum())})"),
                    Line2D([], [], lw=2.2, **SLIDING_STYLE, label=f"sliding contact ({int((~stick).sum())})"),
                    Line2D([], [], lw=MAX_WIDTH, color="0.35", label=f"width ∝ normal force λ; widest: λ ≥ {scale:.3g}"),
-                   Patch(facecolor=CLUSTER_COLOURS[0], edgecolor="0.25", label="a cluster (gap < 0.1 a)"),
-                   Patch(facecolor=SINGLE_COLOUR, edgecolor="0.25", label="a sphere alone"),
+                   *([Patch(facecolor=CLUSTER_COLOURS[0], edgecolor="0.25", label="a cluster (gap < 0.1 a)"),
+                      Patch(facecolor=SINGLE_COLOUR, edgecolor="0.25", label="a sphere alone")] if order is None else
+                     [Patch(facecolor=tuple(order_colours(np.array([1.0]))[0]), edgecolor="0.25",
+                            label=f"hue: orientation of local {order[0]}-fold order"),
+                      Patch(facecolor=(ORDER_PALE,) * 3, edgecolor="0.25", label=f"pale: |ψ{order[0]}| → 0")]),
                    Patch(facecolor=SINGLE_COLOUR, edgecolor="0.25", alpha=0.3, label="periodic images")]
+        if not contacts:
+            handles = handles[3:]
         if not images:
             handles = handles[:-1]
         ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.07), ncol=3, fontsize="small",
@@ -238,14 +280,14 @@ def draw(frame: Frame, ax=None, images: bool = True, *, scale: float | None = No
 
 
 def save(frame: Frame, path: str | Path, *, images: bool = True, dpi: float = 150.0,
-         scale: float | None = None) -> Path:
+         scale: float | None = None, colour: str = "cluster") -> Path:
     """Draw one frame into ``path`` (PNG, PDF or SVG by its suffix), written to a temporary name
     and renamed."""
     path = Path(path)
     if path.suffix.lower() not in (".png", ".pdf", ".svg"):
         raise InputError(f"picture {path}: the suffix must be .png, .pdf or .svg", key="out", value=str(path),
                          allowed=".png, .pdf, .svg")
-    ax = draw(frame, images=images, scale=scale)
+    ax = draw(frame, images=images, scale=scale, colour=colour)
     with _temporary(path) as tmp:
         ax.figure.savefig(tmp, dpi=dpi)
     return path
@@ -278,7 +320,8 @@ class _temporary:
 
 
 def movie(frames: Iterable[Frame], path: str | Path, fps: float = 10.0, progress: bool = True, *,
-          images: bool = True, dpi: float = 100.0, size: float = 7.0, scale: float | None = None) -> Path:
+          images: bool = True, dpi: float = 100.0, size: float = 7.0, scale: float | None = None,
+          colour: str = "cluster") -> Path:
     """Write the frames as a movie: ``.mp4`` (H.264 through the ffmpeg binary of imageio-ffmpeg)
     or ``.gif`` (pillow), one line-width scale for every frame (:func:`force_scale` of all of
     them unless ``scale`` is given), with a tqdm progress bar on stderr if ``progress``. The
@@ -312,6 +355,6 @@ def movie(frames: Iterable[Frame], path: str | Path, fps: float = 10.0, progress
         with writer.saving(fig, str(tmp), dpi):
             for f in tqdm(frames, desc=f"movie {path.name}", unit="frame", disable=not progress, leave=False):
                 ax.clear()
-                draw(f, ax, images=images, scale=scale)
+                draw(f, ax, images=images, scale=scale, colour=colour)
                 writer.grab_frame()
     return path

@@ -93,8 +93,8 @@ fi
 # protocol is drawn), the dense regime: its N = 400 runs (preset paper with their own overrides;
 # not the fast finite-size runs; the stress parts of the same runs), the cluster statistics: the
 # N = 1024 runs (the other cells' runs carry them too, but drawn together their protocols make
-# dozens of series)
-for fig in parts finite-size dense cluster-distribution; do
+# dozens of series), the bond-orientational order: every run with a trajectory
+for fig in parts finite-size dense cluster-distribution ordering; do
     case "$fig" in
         finite-size) select=(--where fidelity=fast) ;;
         dense|parts) select=(--where n=400 --where fidelity=paper) ;;

@@ -213,3 +213,31 @@ def test_neighbouring_clusters_get_different_colours():
     assert alone[0] == alone[8] == CLUSTER_COLOURS[0] and alone[2] == SINGLE_COLOUR
     near = cluster_colours(labels, np.array([[1, 8]]))              # now they come close
     assert near[0] == CLUSTER_COLOURS[0] and near[8] != near[0] and near[8] == near[9]
+
+
+def test_spheres_coloured_by_their_local_sixfold_order():
+    from monostress.sd.structure import local_bond_order
+    from monostress.show import ORDER_PALE, order_colours
+    f = small_frame()
+    ax = draw(f, colour="psi6", contacts=False)
+    g = by_gid(ax)
+    psi, _ = local_bond_order(f.pos, f.box, f.tilt, 6)
+    faces = g["spheres"].get_facecolors()[:, :3]
+    np.testing.assert_allclose(faces, order_colours(psi), atol=1e-12)
+    # a sphere without neighbours is pale grey; full order is the pure colour of its phase
+    np.testing.assert_allclose(order_colours(np.array([0j])), [[ORDER_PALE] * 3])
+    pure = order_colours(np.array([1.0, np.exp(1j * np.pi)]))
+    assert np.ptp(pure[0]) > 0.9 and not np.allclose(pure[0], pure[1])
+    assert len(g["contacts-sticking"].get_segments()) == 0 and len(g["contacts-sliding"].get_segments()) == 0
+    assert "ψ6: global" in ax.get_title() and "3 contacts" in ax.get_title()
+    from monostress.errors import InputError
+    with pytest.raises(InputError, match="colour"):
+        draw(f, colour="psi5")
+
+
+def test_command_colours_by_order(gsd_file, tmp_path):
+    code, out, err = run(gsd_file, "--colour", "psi4", "--out", tmp_path / "o.png")
+    assert code == 0, err
+    assert (tmp_path / "o.png").stat().st_size > 1000
+    code, out, err = run(gsd_file, "--colour", "psi5", "--out", tmp_path / "x.png")
+    assert code == 2 and not (tmp_path / "x.png").exists()

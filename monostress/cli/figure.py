@@ -6,8 +6,9 @@ import click
 
 from ..errors import InputError
 
-NUMBERS = ["2", "3", "4", "5", "clusters", "tradeoff", "finite-size", "dense", "cluster-distribution", "parts"]
-BEYOND = ("finite-size", "dense", "cluster-distribution", "parts")
+NUMBERS = ["2", "3", "4", "5", "clusters", "tradeoff", "finite-size", "dense", "cluster-distribution", "parts",
+           "ordering"]
+BEYOND = ("finite-size", "dense", "cluster-distribution", "parts", "ordering")
 
 
 class FigureInputError(click.ClickException):
@@ -32,7 +33,7 @@ def _os_message(exc: OSError, out_dir: str) -> str:
 @click.argument("number", type=click.Choice(NUMBERS))
 @click.option("--store", "store_dir", type=click.Path(file_okay=False), default=None,
               help="Run store directory [default: results/store; results/tradeoff for tradeoff; "
-                   "results/beyond/store for finite-size, dense, cluster-distribution, parts].")
+                   "results/beyond/store for finite-size, dense, cluster-distribution, parts, ordering].")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default="results/figures",
               show_default=True, help="Directory for fig<N>.png, .pdf and .csv.")
 @click.option("--where", "where", multiple=True, metavar="NAME=VALUE",
@@ -60,6 +61,7 @@ def figure(number, store_dir, out_dir, where, sweep, model_version, html) -> Non
     dense                 eta (fit to (c_J - c)^-beta), N1, contacts, extra half-steps against c
     cluster-distribution  n_m, <m>, largest cluster, spanning against c (sd runs + trajectories)
     parts                 eta, N1, N2 and their three sources against c (sd runs)
+    ordering              hexatic and square order against strain, snapshots (sd runs + trajectories)
     """
     try:
         if html and number != "tradeoff":

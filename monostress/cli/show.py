@@ -60,8 +60,12 @@ def resolve(target: str, store: str | None) -> Path:
 @click.option("--dpi", "dpi", type=click.FloatRange(min=20.0, max=600.0), default=None,
               help="Resolution [default: 150 for a picture, 100 for a movie].")
 @click.option("--no-images", "no_images", is_flag=True, help="Draw the cell only, without its periodic images.")
+@click.option("--colour", "colour", type=click.Choice(["cluster", "psi4", "psi6"]), default="cluster",
+              show_default=True,
+              help="Colour the spheres by cluster, or by the orientation (hue) and strength (fading to pale) of "
+                   "their local four- or six-fold bond order.")
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Movie: a progress bar on stderr.")
-def show(target, store, frame, out, movie, every, fps, dpi, no_images, progress) -> None:
+def show(target, store, frame, out, movie, every, fps, dpi, no_images, colour, progress) -> None:
     """Draw a frame of a trajectory (spheres coloured by cluster, contact network with widths
     proportional to the normal force, sticking and sliding contacts, the periodic images), or
     write a movie of it.
@@ -70,6 +74,7 @@ def show(target, store, frame, out, movie, every, fps, dpi, no_images, progress)
     monostress show run.gsd --frame 10 --out snap.png
     monostress show run.gsd --movie run.mp4 --every 5
     monostress show 3fa2c1 --store results/store --movie run.gif
+    monostress show run.gsd --colour psi6          # ordered domains (hexatic order)
     """
     from .. import show as drawing
     from ..trajectory import frame_count, read_frame, read_trajectory
@@ -87,7 +92,8 @@ def show(target, store, frame, out, movie, every, fps, dpi, no_images, progress)
             if n == 0:
                 raise InputError(f"{path}: the trajectory has no frames")
             frames = list(read_trajectory(path, 0, None, every))
-            drawing.movie(frames, movie, fps=fps, progress=progress, images=not no_images, dpi=dpi or 100.0)
+            drawing.movie(frames, movie, fps=fps, progress=progress, images=not no_images, dpi=dpi or 100.0,
+                          colour=colour)
             click.echo(f"wrote {movie} ({len(frames)} frames of {n})")
             return
         k = -1 if frame is None else frame
@@ -96,7 +102,7 @@ def show(target, store, frame, out, movie, every, fps, dpi, no_images, progress)
         f = read_frame(path, k)
         if out is None:
             out = f"{path.stem}_frame{k % frame_count(path)}.png"
-        drawing.save(f, out, images=not no_images, dpi=dpi or 150.0)
+        drawing.save(f, out, images=not no_images, dpi=dpi or 150.0, colour=colour)
         click.echo(f"wrote {out}")
     except InputError as exc:
         raise ShowInputError(" ".join(str(exc).split())) from None

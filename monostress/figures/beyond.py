@@ -71,6 +71,16 @@ Figures (each ``<stem>.png``, ``.pdf`` and ``.csv`` plus the tables named):
   one column of panels per series (zeta, nu, n, variant). ``sum_check`` on the total rows:
   total - (1 for eta, else 0) - sum of the parts (rounding only: every step satisfies it).
 
+- ``ordering``: the bond-orientational order of every selected run with a GSD trajectory, frame
+  by frame (:func:`monostress.sd.structure.local_bond_order`, neighbours closer than 2.5 a):
+  the global order |<psi_6>| and |<psi_4>| against strain, one line per run (colour: c; dashed:
+  the disordered start; the CSV also has the orientation of the global order, arg <psi_p> / p
+  in degrees modulo 360 / p, 0 for a lattice row along the flow), and three snapshots (first,
+  middle and last frame) of one run, the spheres coloured by the orientation and strength of
+  their local six-fold order
+  (:func:`monostress.show.order_colours`). The run drawn is the one that reaches the largest
+  strain, then the largest c (``snapshot_run`` in the notes). The CSV has every frame's values.
+
 Every figure also writes ``<stem>_notes.csv`` (item, note): what was left out and why.
 """
 
@@ -94,15 +104,17 @@ from ..study.store import RunStore
 from .common import new_figure, nu_label, write_outputs
 
 KIND = "sd"
-NAMES = ("finite-size", "dense", "cluster-distribution", "parts")
+NAMES = ("finite-size", "dense", "cluster-distribution", "parts", "ordering")
 STEMS = {"finite-size": "finite_size", "dense": "dense", "cluster-distribution": "cluster_distribution",
-         "parts": "stress_parts"}
+         "parts": "stress_parts", "ordering": "ordering"}
 DEFAULT_STORE = "results/beyond/store"
 HINTS = {"finite-size": "run the configs/finite_size_*.toml sweeps first (scripts/make_beyond_results.sh)",
          "dense": "run the configs/dense*.toml sweeps first (scripts/make_beyond_results.sh)",
          "cluster-distribution": "run configs/clusters_1024*.toml with trajectories first "
                                  "(scripts/make_beyond_results.sh)",
-         "parts": "run `monostress sweep configs/n1_origin.toml` first"}
+         "parts": "run `monostress sweep configs/n1_origin.toml` first",
+         "ordering": "run configs/dense_long_*.toml or configs/clusters_1024*.toml with trajectories first "
+                     "(scripts/make_beyond_results.sh)"}
 SQUARE_LATTICE_CJ = math.pi / 4.0      # the paper's section 3.2 (Brady & Bossis 1985)
 #: Contact radius over a: spheres touch at surface gap zeta a (docs/physics.md section 11.1).
 CONTACT_RADIUS = 0.5
@@ -856,12 +868,138 @@ def make_parts(store, out_dir, *, where=(), sweep=None, model_version=None) -> l
 
 
 # --------------------------------------------------------------------------------------------
+# Bond-orientational order
+
+ORDER_COLUMNS = ["run_id", "c", "zeta", "nu", "n", "start", "frame", "step", "strain", "eta", "psi6_global",
+                 "psi6_local", "psi6_angle_deg", "psi4_global", "psi4_local", "psi4_angle_deg", "neighbours"]
+
+
+def ordering_data(store: RunStore, runs: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
+    """One row per frame of every run with a trajectory (:data:`ORDER_COLUMNS`), and the frames of
+    the snapshot run (module docstring) by run id."""
+    from ..sd.structure import local_bond_order
+    from ..trajectory import read_trajectory, trajectory_path
+
+    rows, frames_of = [], {}
+    for _, r in runs.iterrows():
+        path = trajectory_path(store.root, r["prov.run_id"], KIND)
+        if not path.is_file():
+            continue
+        start = r.get("setting.start")
+        start = "lattice" if not isinstance(start, str) else start
+        frames = list(read_trajectory(path))
+        frames_of[r["prov.run_id"]] = frames
+        for k, f in enumerate(frames):
+            row = {"run_id": r["prov.run_id"], "c": float(r["param.c"]), "zeta": float(r["param.zeta"]),
+                   "nu": float(r["param.nu"]), "n": int(r["param.n"]), "start": start, "frame": k,
+                   "step": int(f.step), "strain": float(f.strain), "eta": float(f.eta)}
+            for p in (6, 4):
+                psi, nb = local_bond_order(f.pos, f.box, f.tilt, p)
+                row[f"psi{p}_global"] = float(abs(psi.mean()))
+                row[f"psi{p}_local"] = float(np.abs(psi).mean())
+                row[f"psi{p}_angle_deg"] = float(np.degrees(np.angle(psi.mean())) / p % (360.0 / p))
+            row["neighbours"] = float(nb.mean())
+            rows.append(row)
+    return pd.DataFrame(rows, columns=ORDER_COLUMNS), frames_of
+
+
+def snapshot_run(data: pd.DataFrame) -> str:
+    """The run id the snapshots show: the largest final strain, then the largest c, then the
+    smallest run id."""
+    last = data.groupby("run_id").agg(strain=("strain", "max"), c=("c", "first")).reset_index()
+    last = last.sort_values(["strain", "c", "run_id"], ascending=[False, False, True])
+    return str(last["run_id"].iloc[0])
+
+
+def draw_ordering(data: pd.DataFrame, snapshots: list):
+    from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    from ..show import ORDER_CMAP, draw
+
+    fig = new_figure(13.0, 9.0)
+    top, bottom = fig.subfigures(2, 1, height_ratios=[1.0, 1.15])
+    ax6, ax4 = top.subplots(1, 2)
+    cs = sorted(set(data["c"]))
+    cmap = colormaps["viridis"]
+    colour = {c: cmap(0.9 * i / max(1, len(cs) - 1)) for i, c in enumerate(cs)}
+    for rid, g in data.groupby("run_id", sort=False):
+        g = g.sort_values("strain")
+        r = g.iloc[0]
+        lab = rf"$c={r['c']:g}$, $N={r['n']}$, $\zeta={r['zeta']:g}$, $\nu={r['nu']:g}$, {r['start']} start"
+        style = "--" if r["start"] == "disordered" else "-"
+        ax6.plot(g["strain"], g["psi6_global"], style, color=colour[r["c"]], linewidth=1.0, marker=".",
+                 markersize=2.5)
+        ax4.plot(g["strain"], g["psi4_global"], style, color=colour[r["c"]], linewidth=1.0, marker=".",
+                 markersize=2.5, label=lab)
+    for ax, p in ((ax6, 6), (ax4, 4)):
+        ax.set_xlabel(r"strain $\gamma$")
+        ax.set_ylabel(rf"global order $|\langle\psi_{p}\rangle|$")
+        ax.set_ylim(-0.02, 1.02)
+        ax.grid(True, alpha=0.3)
+    ax6.set_title("six-fold (hexatic) order", fontsize="small")
+    ax4.set_title("four-fold (square-lattice) order", fontsize="small")
+    ax4.legend(fontsize="xx-small", frameon=False, ncol=1, loc="upper right")
+    axes = bottom.subplots(1, max(1, len(snapshots)))
+    axes = np.atleast_1d(axes)
+    for ax, f in zip(axes, snapshots):
+        draw(f, ax, images=False, title=False, legend=False, colour="psi6", contacts=False)
+        sel = data[(data["run_id"] == snapshots.run_id) & (data["step"] == f.step)]
+        g6 = float(sel["psi6_global"].iloc[0]) if len(sel) else float("nan")
+        ax.set_title(rf"$\gamma = {f.strain:.1f}$: $|\langle\psi_6\rangle| = {g6:.2f}$, $\eta/\mu = {f.eta:.3g}$",
+                     fontsize="small")
+        ax.set_xlabel("")
+        ax.set_ylabel("")
+    cb = bottom.colorbar(ScalarMappable(Normalize(0.0, 60.0), colormaps[ORDER_CMAP]), ax=list(axes), shrink=0.7,
+                         ticks=[0, 15, 30, 45, 60])
+    cb.set_label("orientation of the local six-fold order (degrees; pale: none)", fontsize="small")
+    if len(snapshots):
+        f0 = snapshots[0]
+        c = len(f0.pos) * math.pi / float(f0.box) ** 2
+        bottom.suptitle(f"run {snapshots.run_id[:8]}: N = {len(f0.pos)}, c = {c:.3g}, spheres coloured by local "
+                        f"ψ6 (first, middle and last frame)", fontsize="small")
+    versions = ", ".join(sorted(set(data["model_version"]))) if "model_version" in data else "-"
+    fig.suptitle(f"Bond-orientational order of the sheared monolayer (model {versions})", fontsize="medium")
+    return fig
+
+
+class _Snapshots(list):
+    """The frames drawn, with the run id they belong to."""
+
+    def __init__(self, frames, run_id):
+        super().__init__(frames)
+        self.run_id = run_id
+
+
+def make_ordering(store, out_dir, *, where=(), sweep=None, model_version=None) -> list[Path]:
+    st = _store(store)
+    runs = select_runs(st, where=where, sweep=sweep, model_version=model_version, hint=HINTS["ordering"])
+    data, frames_of = ordering_data(st, runs)
+    if not len(data):
+        raise InputError(f"none of the {len(runs)} selected sd runs has a trajectory ({HINTS['ordering']})")
+    versions = runs.set_index("prov.run_id")["prov.model_version"]
+    data["model_version"] = versions.reindex(data["run_id"]).to_numpy()
+    rid = snapshot_run(data)
+    frames = frames_of[rid]
+    picks = sorted({0, len(frames) // 2, len(frames) - 1})
+    snaps = _Snapshots([frames[k] for k in picks], rid)
+    paths = write_outputs(draw_ordering(data, snaps), data, out_dir, "ordering")
+    notes = {"psi_p": "psi_p(j) = mean over neighbours k (centre distance < 2.5 a) of exp(i p theta_jk); global = "
+                      "|mean_j psi_p(j)|, local = mean_j |psi_p(j)| (monostress.sd.structure)",
+             "snapshot_run": f"{rid}: the run reaching the largest strain, then the largest c; frames {picks}",
+             "runs": f"{data['run_id'].nunique()} of the {len(runs)} selected runs have a trajectory"}
+    paths.append(_write_table(_notes(notes), out_dir, "ordering_notes.csv"))
+    return paths
+
+
+# --------------------------------------------------------------------------------------------
 
 def make_figure(name: str, store: str | Path | RunStore, out_dir: str | Path, *, where: Sequence[str] = (),
                 sweep: str | None = None, model_version: str | None = None) -> list[Path]:
     """Figure ``name`` (one of :data:`NAMES`) from the sd runs of ``store``; returns the paths written."""
     make = {"finite-size": make_finite_size, "dense": make_dense, "cluster-distribution": make_cluster_distribution,
-            "parts": make_parts}
+            "parts": make_parts, "ordering": make_ordering}
     if name not in make:
         raise InputError(f"figure {name!r}: allowed {', '.join(NAMES)}")
     Path(out_dir).mkdir(parents=True, exist_ok=True)

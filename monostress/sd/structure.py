@@ -23,8 +23,10 @@ from .nearfield import find_pairs
 NEIGHBOUR_CUTOFF = 2.5
 
 
-def bond_order(pos: np.ndarray, box: float, gamma: float, p: int, cutoff: float = NEIGHBOUR_CUTOFF) -> dict:
-    """{"local", "global", "neighbours"} of psi_p (module docstring)."""
+def local_bond_order(pos: np.ndarray, box: float, gamma: float, p: int,
+                     cutoff: float = NEIGHBOUR_CUTOFF) -> tuple[np.ndarray, np.ndarray]:
+    """(psi_p(j) complex (N,), number of neighbours (N,)) of every sphere (module docstring).
+    arg psi_p(j) / p is the orientation of sphere j's local p-fold order (modulo 2 pi / p)."""
     pos = np.asarray(pos, dtype=float)
     n = pos.shape[0]
     i, j, r = find_pairs(pos, box, gamma, cutoff)
@@ -37,5 +39,10 @@ def bond_order(pos: np.ndarray, box: float, gamma: float, p: int, cutoff: float 
     np.add.at(s, j, z * (-1.0) ** p)
     np.add.at(k, i, 1.0)
     np.add.at(k, j, 1.0)
-    psi = np.where(k > 0, s / np.maximum(k, 1.0), 0.0)
+    return np.where(k > 0, s / np.maximum(k, 1.0), 0.0), k
+
+
+def bond_order(pos: np.ndarray, box: float, gamma: float, p: int, cutoff: float = NEIGHBOUR_CUTOFF) -> dict:
+    """{"local", "global", "neighbours"} of psi_p (module docstring)."""
+    psi, k = local_bond_order(pos, box, gamma, p, cutoff)
     return {"local": float(np.abs(psi).mean()), "global": float(abs(psi.mean())), "neighbours": float(k.mean())}

@@ -41,3 +41,20 @@ def test_no_long_range_order_in_a_random_gas():
     pos = rng.uniform(0.0, 200.0, size=(2000, 2))
     o6 = bond_order(pos, 200.0, 0.0, 6, cutoff=4.0)
     assert o6["global"] < 0.05 and 0.2 < o6["local"] < 0.9
+
+
+def test_local_order_per_sphere_averages_to_bond_order_and_its_phase_is_the_lattice_orientation():
+    from monostress.sd.structure import local_bond_order
+    angle = 0.2            # a rotated lattice does not fit the square cell: a patch in a large one
+    pos, _ = _square(8, 2.05, angle)
+    pos = pos + 100.0
+    psi, nb = local_bond_order(pos, 400.0, 0.0, 4)
+    inner = nb == 4
+    assert inner.sum() == 36                                        # the 6 x 6 interior of the 8 x 8 patch
+    np.testing.assert_allclose(np.abs(psi[inner]), 1.0, atol=1e-12)
+    # _square rotates the lattice by +angle: bonds at angle + k pi/2, so arg psi_4 = 4 angle
+    np.testing.assert_allclose(np.angle(psi[inner] * np.exp(-4j * angle)), 0.0, atol=1e-12)
+    o = bond_order(pos, 400.0, 0.0, 4)
+    assert o["local"] == np.abs(psi).mean() and o["global"] == abs(psi.mean()) and o["neighbours"] == nb.mean()
+    alone, k = local_bond_order(np.array([[1.0, 1.0], [20.0, 20.0]]), 40.0, 0.0, 6)
+    assert np.all(alone == 0.0) and np.all(k == 0.0)              # no neighbours: no order

@@ -380,3 +380,59 @@ def test_a_setting_without_effect_on_a_run_is_left_out_of_its_label(tmp_path):
     assert runs.loc[(10.0, 0.7)] == "friction_relaxation=0.7"
     assert runs.loc[(10.0, 1.0)] == "friction_relaxation=1"
     assert runs.loc[(0.0, 1.0)] == ""
+
+
+# --------------------------------------------------------------------------------------------
+# Bond-orientational order from hand-made trajectories
+
+
+@pytest.fixture(scope="module")
+def order_store(tmp_path_factory):
+    """Two runs with trajectories: a square lattice of 16 that a second frame displaces at random
+    (strain 2), and a shorter run at a larger c; a third run has no trajectory."""
+    from monostress.trajectory import open_trajectory, trajectory_path
+
+    st = RunStore(tmp_path_factory.mktemp("beyond") / "order")
+    L = 8.4
+    lattice = [[2.1 * a + 1.0, 2.1 * b + 1.0] for a in range(4) for b in range(4)]
+    shaken = np.array(lattice) + np.random.default_rng(1).uniform(-0.02, 0.02, (16, 2))
+    long_run = write_run(st, c=0.7, n=16, strain=2.0, settings={"discard": 0.0, "block": 1.0},
+                         blocks={"eta": [2.0, 2.0]})
+    with open_trajectory(trajectory_path(st.root, long_run), precision="double") as sink:
+        for k, pos in enumerate((lattice, shaken, lattice)):
+            sink(frame(50 * k, float(k), pos, L, []))
+    short = write_run(st, c=0.72, n=16, strain=1.0, settings={"discard": 0.0, "block": 0.5, "start": "disordered"},
+                      blocks={"eta": [2.0, 2.0]})
+    with open_trajectory(trajectory_path(st.root, short), precision="double") as sink:
+        sink(frame(0, 0.0, lattice, L, []))
+    write_run(st, c=0.5, n=16, blocks={"eta": [2.0, 2.0]})
+    return st.root, long_run, short
+
+
+def test_ordering_reads_every_frame_and_draws_the_longest_run(order_store, tmp_path):
+    root, long_run, short = order_store
+    r = invoke("figure", "ordering", "--store", root, "--out", tmp_path)
+    assert r.exit_code == 0, r.output
+    d = pd.read_csv(tmp_path / "ordering.csv")
+    assert len(d) == 4 and set(d["run_id"]) == {long_run, short}
+    lat = d[(d["run_id"] == long_run) & (d["frame"] != 1)]
+    np.testing.assert_allclose(lat["psi4_global"], 1.0, atol=1e-12)       # a square lattice: full 4-fold order
+    np.testing.assert_allclose(lat["psi6_local"], 0.0, atol=1e-12)       # and no 6-fold
+    np.testing.assert_allclose(lat["neighbours"], 4.0)
+    np.testing.assert_allclose(lat["psi4_angle_deg"] % 90.0, 0.0, atol=1e-9)
+    shaken = d[(d["run_id"] == long_run) & (d["frame"] == 1)].iloc[0]
+    assert 0.95 < shaken["psi4_global"] < 1.0
+    assert set(d.loc[d["run_id"] == short, "start"]) == {"disordered"}
+    assert set(d.loc[d["run_id"] == long_run, "start"]) == {"lattice"}
+    notes = pd.read_csv(tmp_path / "ordering_notes.csv").set_index("item")["note"]
+    assert notes["snapshot_run"].startswith(long_run) and "frames [0, 1, 2]" in notes["snapshot_run"]
+    assert "2 of the 3 selected runs" in notes["runs"]
+    for name in ("ordering.png", "ordering.pdf"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+def test_ordering_without_trajectories_is_one_line_and_exit_2(order_store, tmp_path):
+    root, _, _ = order_store
+    r = invoke("figure", "ordering", "--store", root, "--out", tmp_path, "--where", "c=0.5")
+    assert r.exit_code == 2 and "has a trajectory" in r.output and r.output.strip().count("\n") == 0
+    assert not list(tmp_path.glob("ordering*"))
