@@ -459,17 +459,30 @@ DENSE_FIT_COLUMNS = ["zeta", "nu", "n", "variant", "c_values", "points", "A", "A
                      "c_j_paper_estimate", "c_j_geometric", "delta_cj", "delta_cj_err", "note"]
 
 
-def _trajectory_frames(store: RunStore, run: pd.Series):
-    """The frames of a run's GSD trajectory inside its averaging window (after discard, whole
-    blocks), or None if the run has no trajectory."""
+def _all_frames(store: RunStore, run_id: str):
+    """Every frame of a run's GSD trajectory, or None if it has none; an unreadable file is left
+    out with one warning (``store.warn``), as the store's readers leave out a bad run."""
     from ..trajectory import read_trajectory, trajectory_path
 
-    path = trajectory_path(store.root, run["prov.run_id"], KIND)
+    path = trajectory_path(store.root, run_id, KIND)
     if not path.is_file():
+        return None
+    try:
+        return list(read_trajectory(path))
+    except InputError as exc:
+        store.warn(f"left out the trajectory of run {run_id}: {' '.join(str(exc).split())}")
+        return None
+
+
+def _trajectory_frames(store: RunStore, run: pd.Series):
+    """The frames of a run's GSD trajectory inside its averaging window (after discard, whole
+    blocks), or None if the run has no (readable) trajectory."""
+    frames = _all_frames(store, run["prov.run_id"])
+    if frames is None:
         return None
     discard, block = float(run["setting.discard"]), float(run["setting.block"])
     end = discard + n_blocks(float(run["param.strain"]), discard, block) * block
-    return [f for f in read_trajectory(path) if discard - 1e-9 <= f.strain < end - 1e-9]
+    return [f for f in frames if discard - 1e-9 <= f.strain < end - 1e-9]
 
 
 def sticking_fractions(store: RunStore, runs: pd.DataFrame) -> dict:
@@ -878,16 +891,14 @@ def ordering_data(store: RunStore, runs: pd.DataFrame) -> tuple[pd.DataFrame, di
     """One row per frame of every run with a trajectory (:data:`ORDER_COLUMNS`), and the frames of
     the snapshot run (module docstring) by run id."""
     from ..sd.structure import local_bond_order
-    from ..trajectory import read_trajectory, trajectory_path
 
     rows, frames_of = [], {}
     for _, r in runs.iterrows():
-        path = trajectory_path(store.root, r["prov.run_id"], KIND)
-        if not path.is_file():
+        frames = _all_frames(store, r["prov.run_id"])
+        if frames is None:
             continue
         start = r.get("setting.start")
         start = "lattice" if not isinstance(start, str) else start
-        frames = list(read_trajectory(path))
         frames_of[r["prov.run_id"]] = frames
         for k, f in enumerate(frames):
             row = {"run_id": r["prov.run_id"], "c": float(r["param.c"]), "zeta": float(r["param.zeta"]),

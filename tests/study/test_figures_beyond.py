@@ -436,3 +436,18 @@ def test_ordering_without_trajectories_is_one_line_and_exit_2(order_store, tmp_p
     r = invoke("figure", "ordering", "--store", root, "--out", tmp_path, "--where", "c=0.5")
     assert r.exit_code == 2 and "has a trajectory" in r.output and r.output.strip().count("\n") == 0
     assert not list(tmp_path.glob("ordering*"))
+
+
+def test_an_unreadable_trajectory_is_left_out_with_one_warning(order_store, tmp_path):
+    import shutil
+
+    from monostress.trajectory import trajectory_path
+    root, long_run, short = order_store
+    copy = tmp_path / "st"
+    shutil.copytree(root, copy)
+    trajectory_path(copy, long_run).write_text("not a gsd file " * 20)
+    r = invoke("figure", "ordering", "--store", copy, "--out", tmp_path / "out")
+    assert r.exit_code == 0, r.output
+    assert r.stderr.count("warning: left out the trajectory of run " + long_run) == 1
+    d = pd.read_csv(tmp_path / "out" / "ordering.csv")
+    assert set(d["run_id"]) == {short}
