@@ -2,7 +2,7 @@
 # Regenerate results/beyond/ (issue "Beyond the paper's reach"): run the study's configs into
 # results/beyond/store, then draw every figure of monostress.figures.beyond into results/beyond/.
 #
-#   bash scripts/make_beyond_results.sh                  # everything (estimated 64-69 h of CPU, 32-37 h on 2 cores)
+#   bash scripts/make_beyond_results.sh                  # everything (estimated 68-73 h of CPU, 34-39 h on 2 cores)
 #   bash scripts/make_beyond_results.sh --figures-only   # only redraw from the committed store
 #   bash scripts/make_beyond_results.sh -j 4             # worker processes per sweep (default 2)
 #   bash scripts/make_beyond_results.sh --only dense_z1e-3_nu10_s1_b,dense_z1e-3_nu10_s1_c \
@@ -55,8 +55,8 @@ SWEEPS="$SWEEPS dense_start:100"
 # the nu = 10 runs of seed 1, zeta = 1e-3 with plain Gauss-Seidel contact solves (the dense grid's
 # nu = 10 runs use the cascade), and two of them under-relaxed: what the unconverged solves do to eta, N1
 SWEEPS="$SWEEPS dense_plain_a:100 dense_plain_b:100 dense_relax:100"
-# c = 0.72 and 0.74 from the disordered start over 60 strain units (the ordered state's eta)
-SWEEPS="$SWEEPS dense_long_a:100 dense_long_b:100"
+# c = 0.72, 0.74, 0.76, 0.78 from the disordered start over 60 strain units (the ordered state's eta)
+SWEEPS="$SWEEPS dense_long_a:100 dense_long_b:100 dense_long_c:100 dense_long_d:100"
 
 todo=$SWEEPS
 if [ -n "$ONLY" ]; then          # the given configs, in the given order; each must be one of the study's

@@ -297,7 +297,7 @@ CONFIGS = {"finite_size_small": 32, "finite_size_400": 8, "finite_size_1600_a": 
            "dense": 60, "clusters_1024": 4, "clusters_1024_dense_a": 2, "clusters_1024_dense_b": 1,
            "tradeoff_dense": 72, "n1_knobs": 12, "dense_start": 2, "dense_relax": 2, "dense_plain_a": 2,
            "dense_plain_b": 2,
-           "dense_long_a": 1, "dense_long_b": 1,
+           "dense_long_a": 1, "dense_long_b": 1, "dense_long_c": 1, "dense_long_d": 1,
            **{f"dense_z{z}_nu0_s{s}": 5 for z in ("1e-3", "1e-2") for s in (1, 2)},
            **{f"dense_z{z}_nu{nu}_s{s}_{part}": size for z in ("1e-3", "1e-2") for nu in ("0.5", "10") for s in (1, 2)
               for part, size in (("a", 2), ("b", 2), ("c", 1))}}
@@ -341,12 +341,13 @@ def test_the_beyond_configs_load_with_their_grid_sizes_and_the_dense_pieces_are_
     for r in again:
         assert r.settings == {**twins[r.params["c"]].settings, "start": "disordered"}
         assert r.params == twins[r.params["c"]].params and r.run_id not in ids["dense"]
-    # dense_long_{a,b}: dense_start's settings at c = 0.72, 0.74 over 60 strain units, four blocks after 20
-    long = [r for part in "ab" for r in expand(load_config(root / f"dense_long_{part}.toml"))]
-    assert [r.params["c"] for r in long] == [0.72, 0.74]
+    # dense_long_{a,b,c,d}: dense_start's settings at c = 0.72 ... 0.78 over 60 strain units, four
+    # blocks after 20 (c, d beyond the grid: the same params but c)
+    long = [r for part in "abcd" for r in expand(load_config(root / f"dense_long_{part}.toml"))]
+    assert [r.params["c"] for r in long] == [0.72, 0.74, 0.76, 0.78]
     for r in long:
         assert r.settings == {**again[0].settings, "discard": 20.0, "block": 10.0}
-        assert r.params == {**twins[r.params["c"]].params, "strain": 60.0}
+        assert r.params == {**twins[0.74].params, "c": r.params["c"], "strain": 60.0}
 
 
 def test_a_setting_missing_at_its_default_is_its_default_in_the_variants(tmp_path):
