@@ -30,7 +30,7 @@ EXTRA = ["result.contacts_mean", "result.cpu_s", "result.substeps", "result.bloc
 def table(store, where=()):
     runs = RunStore(store).read_runs("sd", status="ok")
     runs = apply_where(runs, where) if where else runs
-    cols = KEYS + [f"result.{q}{p}" for q in ("eta", "n1", "n2") for p in PARTS] + EXTRA
+    cols = KEYS + [f"result.{q}{p}" for q in QUANTITIES for p in PARTS] + EXTRA
     out = runs[[c for c in cols if c in runs.columns]].sort_values(KEYS).reset_index(drop=True)
     out.columns = [c.split(".", 1)[1] for c in out.columns]
     return out.join(contact_net(RunStore(store), out["run_id"]), on="run_id")

@@ -236,6 +236,9 @@ def test_spheres_coloured_by_their_local_sixfold_order():
 
 
 def test_command_colours_by_order(gsd_file, tmp_path):
+    from monostress.show import COLOURINGS
+    option = next(p for p in show_command.params if p.name == "colour")
+    assert tuple(option.type.choices) == COLOURINGS
     code, out, err = run(gsd_file, "--colour", "psi4", "--out", tmp_path / "o.png")
     assert code == 0, err
     assert (tmp_path / "o.png").stat().st_size > 1000

@@ -922,7 +922,8 @@ def snapshot_run(data: pd.DataFrame) -> str:
     return str(last["run_id"].iloc[0])
 
 
-def draw_ordering(data: pd.DataFrame, snapshots: list):
+def draw_ordering(data: pd.DataFrame, snapshots: list, run_id: str):
+    """The figure of :func:`make_ordering`; ``snapshots``: the frames of run ``run_id`` drawn."""
     from matplotlib import colormaps
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
@@ -956,7 +957,7 @@ def draw_ordering(data: pd.DataFrame, snapshots: list):
     axes = np.atleast_1d(axes)
     for ax, f in zip(axes, snapshots):
         draw(f, ax, images=False, title=False, legend=False, colour="psi6", contacts=False)
-        sel = data[(data["run_id"] == snapshots.run_id) & (data["step"] == f.step)]
+        sel = data[(data["run_id"] == run_id) & (data["step"] == f.step)]
         g6 = float(sel["psi6_global"].iloc[0]) if len(sel) else float("nan")
         ax.set_title(rf"$\gamma = {f.strain:.1f}$: $|\langle\psi_6\rangle| = {g6:.2f}$, $\eta/\mu = {f.eta:.3g}$",
                      fontsize="small")
@@ -968,19 +969,11 @@ def draw_ordering(data: pd.DataFrame, snapshots: list):
     if len(snapshots):
         f0 = snapshots[0]
         c = len(f0.pos) * math.pi / float(f0.box) ** 2
-        bottom.suptitle(f"run {snapshots.run_id[:8]}: N = {len(f0.pos)}, c = {c:.3g}, spheres coloured by local "
+        bottom.suptitle(f"run {run_id[:8]}: N = {len(f0.pos)}, c = {c:.3g}, spheres coloured by local "
                         f"ψ6 (first, middle and last frame)", fontsize="small")
     versions = ", ".join(sorted(set(data["model_version"]))) if "model_version" in data else "-"
     fig.suptitle(f"Bond-orientational order of the sheared monolayer (model {versions})", fontsize="medium")
     return fig
-
-
-class _Snapshots(list):
-    """The frames drawn, with the run id they belong to."""
-
-    def __init__(self, frames, run_id):
-        super().__init__(frames)
-        self.run_id = run_id
 
 
 def make_ordering(store, out_dir, *, where=(), sweep=None, model_version=None) -> list[Path]:
@@ -994,8 +987,7 @@ def make_ordering(store, out_dir, *, where=(), sweep=None, model_version=None) -
     rid = snapshot_run(data)
     frames = frames_of[rid]
     picks = sorted({0, len(frames) // 2, len(frames) - 1})
-    snaps = _Snapshots([frames[k] for k in picks], rid)
-    paths = write_outputs(draw_ordering(data, snaps), data, out_dir, "ordering")
+    paths = write_outputs(draw_ordering(data, [frames[k] for k in picks], rid), data, out_dir, "ordering")
     notes = {"psi_p": "psi_p(j) = mean over neighbours k (centre distance < 2.5 a) of exp(i p theta_jk); global = "
                       "|mean_j psi_p(j)|, local = mean_j |psi_p(j)| (monostress.sd.structure)",
              "snapshot_run": f"{rid}: the run reaching the largest strain, then the largest c; frames {picks}",
