@@ -43,7 +43,7 @@ status=0
 
 # --- the runs: config, then trajectory_every in steps (0: none) -----------------------------
 SWEEPS="n1_origin:0 contact_check:0 n1_knobs:0 finite_size_small:0 finite_size_400:0 finite_size_1600_a:0
-finite_size_1600_b:0 finite_size_1600_c:0 clusters_1024:12 clusters_1024_dense_a:25 clusters_1024_dense_b:25"
+finite_size_1600_b:0 finite_size_1600_c:0 finite_size_1600_d:0 clusters_1024:12 clusters_1024_dense_a:25 clusters_1024_dense_b:25"
 # the dense pieces save a GSD frame every strain unit (100 steps): the order parameter psi6 of the
 # ordered monolayer at c >= 0.70 (results/beyond/README.md section 5); pieces with friction are cut
 # into parts of at most two runs (one round with -j 2)

@@ -293,7 +293,7 @@ def test_no_runs_is_one_line_and_exit_2(tmp_path):
 # The configs of the study load, with the grids their comments describe
 
 CONFIGS = {"finite_size_small": 32, "finite_size_400": 8, "finite_size_1600_a": 2, "finite_size_1600_b": 1,
-           "finite_size_1600_c": 1,
+           "finite_size_1600_c": 1, "finite_size_1600_d": 1,
            "dense": 60, "clusters_1024": 4, "clusters_1024_dense_a": 2, "clusters_1024_dense_b": 1,
            "tradeoff_dense": 72, "n1_knobs": 12, "dense_start": 2, "dense_relax": 2, "dense_plain_a": 2,
            "dense_plain_b": 2,
@@ -319,6 +319,11 @@ def test_the_beyond_configs_load_with_their_grid_sizes_and_the_dense_pieces_are_
     assert set().union(*pieces) == ids["dense"] and sum(map(len, pieces)) == len(ids["dense"])
     assert {r.settings["contact"] for r in expand(load_config(root / "dense.toml"))} == {"lagged"}
     assert {r.params["c"] for r in expand(load_config(root / "dense.toml"))} == {0.6, 0.65, 0.7, 0.72, 0.74}
+    # the N = 1600, nu = 10 point: two seeds of one protocol, 30 averaged strain units between them
+    fs = [expand(load_config(root / f"finite_size_1600_{part}.toml"))[0] for part in "cd"]
+    assert [r.params["seed"] for r in fs] == [1, 2] and fs[0].settings == fs[1].settings
+    assert {**fs[0].params, "seed": 2} == fs[1].params and fs[0].params["nu"] == 10.0
+    assert sum(r.params["strain"] - r.settings["discard"] for r in fs) == 30.0
     # the nu = 10 runs use the cascade, the other frictional ones plain Gauss-Seidel (its default)
     for r in expand(load_config(root / "dense.toml")):
         assert r.settings.get("friction_solver", "plain") == ("cascade" if r.params["nu"] == 10 else "plain")
