@@ -721,6 +721,7 @@ def cluster_data(store: RunStore, runs: pd.DataFrame, pool: pd.DataFrame) -> tup
 
 def draw_clusters(points: pd.DataFrame, nm: pd.DataFrame):
     from matplotlib import colormaps
+    from matplotlib.lines import Line2D
 
     fig = new_figure(13.0, 8.0)
     ax_nm, ax_m, ax_big, ax_span = fig.subplots(2, 2).ravel()
@@ -729,9 +730,15 @@ def draw_clusters(points: pd.DataFrame, nm: pd.DataFrame):
     colours = {c: cmap(0.85 * i / max(1, len(cs) - 1)) for i, c in enumerate(cs)}
     series = sorted({(z, nu, n, v) for z, nu, n, v in zip(points["zeta"], points["nu"], points["n"],
                                                            points["variant"])})
+    markers = "osD^v<>ph*"
+    marker = {k: markers[i % len(markers)] for i, k in enumerate(series)}
+    seen = set()
     for k, g in nm.groupby(["c", "zeta", "nu", "n", "variant"], sort=True):
-        lab = rf"$c={k[0]:g}$" + ("" if len(series) == 1 else ", " + _series_label(*k[1:]))
-        ax_nm.loglog(g["m"], g["n_m"], "o-", color=colours[k[0]], markersize=3.5, linewidth=0.9, label=lab)
+        # colour: c; marker: the series (its label is in the figure's legend)
+        lab = rf"$c={k[0]:g}$" if k[0] not in seen else None
+        seen.add(k[0])
+        ax_nm.loglog(g["m"], g["n_m"], marker[k[1:]] + "-", color=colours[k[0]], markersize=3.5, linewidth=0.9,
+                     label=lab)
     if not len(nm):
         ax_nm.text(0.5, 0.5, "no cluster sizes in the selection", transform=ax_nm.transAxes, ha="center",
                    va="center", color="0.4")
@@ -757,21 +764,29 @@ def draw_clusters(points: pd.DataFrame, nm: pd.DataFrame):
     ax_m.plot([BOUILLOT_C], [BOUILLOT_M], "*", color="black", markersize=13,
               label=r"Bouillot et al. 1982: $\langle m\rangle = 2.0$ at $c = 0.4$")
     ax_m.set_ylabel(r"mean cluster size $\langle m\rangle = N/N_c$")
-    ax_m.legend(fontsize="x-small", frameon=False)
     for ax in (ax_big, ax_span):
         ax.axvspan(BOUILLOT_GIANT_C, max(max(cs, default=0.7) + 0.02, 0.76), color="0.85", zorder=0,
                    label=r"Bouillot et al. 1982: very large cluster at $c \geq 0.65$" if ax is ax_big else None)
         ax.set_ylim(-0.03, 1.03)
     ax_big.set_ylabel("largest cluster / N")
-    ax_big.legend(fontsize="x-small", frameon=False)
     ax_span.set_ylabel("spanning probability (frames with a wrapping cluster)")
     for ax in (ax_m, ax_big, ax_span):
         ax.set_xlabel(r"area fraction $c$")
         ax.grid(True, alpha=0.3)
     ax_nm.grid(True, which="major", alpha=0.3)
     versions = ", ".join(sorted(points["model_version"].unique())) if len(points) else "-"
-    fig.suptitle(f"Cluster statistics (model {versions}; error bars: ± sem of pooled block means)",
-                 fontsize="medium")
+    # one legend for the series (and the marks) beside the panels: per-panel legends of many
+    # series would cover the data
+    handles, labels = ax_m.get_legend_handles_labels()
+    for h, lab in zip(*ax_big.get_legend_handles_labels()):              # + Bouillot's giant-cluster band
+        if lab.startswith("Bouillot"):
+            handles, labels = handles + [h], labels + [lab]
+    if len(series) > 1:
+        handles += [Line2D([], [], marker=marker[k], color="0.3", linestyle="-", markersize=3.5) for k in series]
+        labels += [f"$n_m$: {_series_label(*k)}" for k in series]
+    fig.legend(handles, labels, fontsize="x-small", frameon=False, loc="outside right upper",
+               title=f"model {versions}\nerror bars: ± sem of pooled block means", title_fontsize="x-small")
+    fig.suptitle("Cluster statistics", fontsize="medium")
     return fig
 
 
