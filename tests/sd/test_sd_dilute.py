@@ -1,4 +1,5 @@
-"""SD at low concentration against the dilute theory: eta = 1 + 5c/3 + k c^2 (docs/sd.md section 7).
+"""SD at low concentration against the dilute theory: eta = 1 + 5c/3 + k c^2 (docs/sd.md section 7),
+and one pair's trajectory in a large cell against the dilute pair theory's trajectory invariant.
 
 The reduced test runs in CI (20 strain units); the full one (two initial conditions, 200 strain
 units each, the paper's blocks) is behind the ``slow`` marker:
@@ -16,6 +17,11 @@ import numpy as np
 import pytest
 
 from monostress import dilute
+from monostress.dilute import pair_functions
+from monostress.runcontext import RunContext
+from monostress.sd import simulate as sim
+from monostress.sd import spec
+from monostress.sd.lattice import minimum_image
 from monostress.sd.simulate import simulate
 
 C, ZETA = 0.1, 1e-2
@@ -49,3 +55,48 @@ def test_low_concentration_matches_dilute_theory_full():
     runs = [simulate(C, ZETA, 0.0, 25, strain=200.0, seed=seed).summary for seed in (1, 2)]
     _check([r["eta"] for r in runs], [r["eta_err"] for r in runs], theory["k"], theory["k_paper"], nsigma=2.5,
            exclude_paper=True)
+
+
+def _pair_invariant_along(zeta, lub_cutoff, box=40.0, offset=1.0, start=8.0, dt=0.02, steps=800):
+    """Two spheres in a cell of side ``box`` (c = 0.004), the upper one ``start`` upstream at the
+    vertical ``offset``, run by SD (exact contacts, nu = 0) past each other: the dilute pair
+    theory's trajectory invariant C(s, theta) (monostress.dilute.pair) at every 10th step and
+    the closest surface gap."""
+    pf = pair_functions()
+    c = 2.0 * math.pi / box ** 2
+    model = sim.Model(2, c, zeta, 0.0, spec.SETTINGS.validate(
+        {"dt": dt, "discard": 0.0, "block": dt * steps, "contact": "exact", "lub_cutoff": lub_cutoff}))
+    pos = np.array([[box / 2 + start / 2, box / 2 - offset / 2], [box / 2 - start / 2, box / 2 + offset / 2]])
+    frames = []
+    sim.run(model, pos, steps, ctx=RunContext(trajectory=frames.append, trajectory_every=10))
+    cs, gaps = [], []
+    for f in frames:
+        r = minimum_image(f.pos[1:2] - f.pos[0:1], f.box, f.tilt)[0]
+        s = math.hypot(*r)
+        cs.append(float(pf.invariant(math.log(s - 2.0), (r[1] / s) ** 2)))
+        gaps.append(s - 2.0)
+    assert minimum_image(frames[-1].pos[1:2] - frames[-1].pos[0:1], box, frames[-1].tilt)[0][0] > start - 1.0
+    return np.array(cs), min(gaps), pf
+
+
+def test_a_pair_keeps_the_dilute_invariant_and_leaves_contact_on_the_dilute_sheet():
+    """An open trajectory conserves C (the dilute theory's relative motion is SD's two-body
+    motion), to the SD far field's truncation beyond the lubrication cut-off (the error falls
+    sixfold when the cut-off goes from 4 to 8; not the time step or the Ewald sum: measured, dt
+    0.01 and ewald_tol 1e-12 change it by under 1e-5); and passing it returns C (reversibility). A pair
+    that meets at gap zeta leaves without friction on the trajectory that grazes the contact
+    circle at theta = pi/2, C = pf.c_contact(ln zeta) (docs/dilute.md): the SD contact solve and
+    the dilute contact model agree, and the pair is displaced across streamlines."""
+    open_c, gap, _ = _pair_invariant_along(1e-4, 4.0)
+    assert gap > 5e-3                                                  # never in contact
+    drift = np.max(np.abs(open_c - open_c[0])) / open_c[0]
+    assert drift < 2e-3                                                # measured 0.94e-3
+    assert abs(open_c[-1] - open_c[0]) < 1e-4 * open_c[0]              # measured 2.7e-5
+    far_c, _, _ = _pair_invariant_along(1e-4, 8.0)
+    assert np.max(np.abs(far_c - far_c[0])) / far_c[0] < 0.5 * drift   # measured 0.15e-3
+    zeta = 0.05
+    touch_c, gap, pf = _pair_invariant_along(zeta, 4.0)
+    assert gap == pytest.approx(zeta, rel=1e-6)                        # slid at the contact gap
+    sheet = float(pf.c_contact(math.log(zeta)))
+    assert touch_c[-1] == pytest.approx(sheet, rel=2e-3)               # measured 0.86e-3 (1.7997 against 1.7981)
+    assert touch_c[-1] - touch_c[0] > 0.5                              # displaced: C 0.99 -> 1.80
