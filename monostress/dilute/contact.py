@@ -80,16 +80,23 @@ class ContactState:
     s22_33_contact: np.ndarray
 
 
-def contact_state(cs: ContactScalars, theta, nu: float) -> ContactState:
+def contact_state(cs: ContactScalars, theta, nu: float, arm: float | None = None) -> ContactState:
+    """The contact at the angles ``theta`` with friction ``nu`` (module docstring). ``arm``: the
+    lever arm of the tangential force and of the contact point's slip, s_c/2 by default (the
+    contact point midway, the paper's eq. 2.13); the SD contact (docs/sd.md section 4, the
+    paper's section 3 bracket) puts it at the radius, ``arm = 1``: a model difference of order
+    zeta that the SD-dilute pair test measures (docs/sd.md section 7). The force dipoles keep the
+    geometric half-distance s_c/2 either way."""
     th = np.asarray(theta, dtype=float)
     s, ell = cs.s, 0.5 * cs.s
+    arm = ell if arm is None else float(arm)
     s2, c2 = np.sin(2 * th), np.cos(2 * th)
     vn_b = 0.5 * s * cs.one_minus_A * s2
     vt_b = 0.5 * s * ((1.0 - cs.B) * c2 - 1.0)
     omega_b = -0.5 + 0.5 * cs.beta * c2
     f_n = np.maximum(-3.0 * math.pi * cs.XA_m * vn_b, 0.0)
-    d = cs.m00 + 2.0 * ell * cs.m01 + ell * ell * cs.m11
-    slip0 = vt_b - 2.0 * ell * omega_b
+    d = cs.m00 + 2.0 * arm * cs.m01 + arm * arm * cs.m11
+    slip0 = vt_b - 2.0 * arm * omega_b
     f_roll = -slip0 / (2.0 * d)
     if math.isinf(nu):
         f_t, rolling = f_roll, np.ones_like(th, dtype=bool)
@@ -97,14 +104,14 @@ def contact_state(cs: ContactScalars, theta, nu: float) -> ContactState:
         cap = nu * f_n
         rolling = np.abs(f_roll) <= cap
         f_t = np.where(rolling, f_roll, -cap * np.sign(slip0))
-    vt = vt_b + 2.0 * f_t * (cs.m00 + ell * cs.m01)
+    vt = vt_b + 2.0 * f_t * (cs.m00 + arm * cs.m01)
     thetadot = vt / s
     # tensors: T_n = nn (traceless part irrelevant), T_t = n e_theta + e_theta n
     n1, n2 = np.cos(th), np.sin(th)
     tn = (n1 * n2, n1 ** 2 - n2 ** 2, n2 ** 2)  # (12, 11-22, 22-33) of nn
     tt = (c2, -2.0 * s2, s2)  # of n e_theta + e_theta n
     cn = -f_n * (cs.xg_m + ell)  # coefficient of nn (the -I/3 of x^g drops out of differences)
-    ct = -f_t * (cs.yg_m + ell * cs.yh_p + 0.5 * ell)
+    ct = -f_t * (cs.yg_m + arm * cs.yh_p + 0.5 * ell)
     sc = [cn * a + ct * b for a, b in zip(tn, tt)]
     # hydrodynamic stresslet of the free pair at s_c, minus the isolated sphere (docs/physics.md 8.6)
     pre = 20.0 * math.pi / 3.0

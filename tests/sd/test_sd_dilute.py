@@ -18,6 +18,7 @@ import pytest
 
 from monostress import dilute
 from monostress.dilute import pair_functions
+from monostress.dilute.contact import ContactScalars, contact_state
 from monostress.runcontext import RunContext
 from monostress.sd import simulate as sim
 from monostress.sd import spec
@@ -100,3 +101,51 @@ def test_a_pair_keeps_the_dilute_invariant_and_leaves_contact_on_the_dilute_shee
     sheet = float(pf.c_contact(math.log(zeta)))
     assert touch_c[-1] == pytest.approx(sheet, rel=2e-3)               # measured 0.86e-3 (1.7997 against 1.7981)
     assert touch_c[-1] - touch_c[0] > 0.5                              # displaced: C 0.99 -> 1.80
+
+
+def _contact_path(zeta, nu, box=40.0, offset=1.0, start=5.0, dt=0.01, steps=600):
+    """(strain, angle) of the pair of :func:`_pair_invariant_along` at every step it spends at
+    the contact gap zeta (SD, exact contacts with friction nu)."""
+    model = sim.Model(2, 2.0 * math.pi / box ** 2, zeta, nu, spec.SETTINGS.validate(
+        {"dt": dt, "discard": 0.0, "block": dt * steps, "contact": "exact"}))
+    pos = np.array([[box / 2 + start / 2, box / 2 - offset / 2], [box / 2 - start / 2, box / 2 + offset / 2]])
+    frames = []
+    sim.run(model, pos, steps, ctx=RunContext(trajectory=frames.append, trajectory_every=1))
+    path = []
+    for f in frames:
+        r = minimum_image(f.pos[1:2] - f.pos[0:1], f.box, f.tilt)[0]
+        if abs(math.hypot(*r) - (2.0 + zeta)) < 1e-6:
+            path.append((f.strain, math.atan2(r[1], r[0])))
+    return np.array(path)
+
+
+@pytest.mark.parametrize("nu", [0.0, 1.0, math.inf])
+def test_a_pair_in_contact_moves_as_the_dilute_contact_law_says(nu):
+    """While two spheres touch (gap zeta = 0.05), the angle of their line of centres follows the
+    dilute contact law (docs/dilute.md section 3: normal force while compressive, rolling where
+    Coulomb allows, sliding elsewhere), integrated from the SD entry angle: to 1e-4 of the arc
+    without friction, and with friction to 3e-4 when the law takes SD's lever arm a (the contact
+    point on the sphere's surface, docs/sd.md section 4), against about 1.5 % with its own s_c/2
+    (the contact point midway, the paper's eq. 2.13): the paper's two models differ by that
+    O(zeta) arm, which this measures. The pair leaves at theta = pi/2."""
+    from scipy.integrate import solve_ivp
+
+    zeta = 0.05
+    path = _contact_path(zeta, nu)
+    t, th = path[:, 0], path[:, 1]
+    assert len(path) > 50 and math.radians(120.0) < th[0] < math.radians(130.0)
+    assert abs(th[-1] - math.pi / 2) < math.radians(1.0)                   # leaves at pi/2
+    cs = ContactScalars.at(zeta)
+    arc = th[0] - th[-1]
+
+    def follow(arm):
+        law = lambda _, y: [float(contact_state(cs, np.array([y[0]]), nu, arm).thetadot[0])]  # noqa: E731
+        return solve_ivp(law, (t[0], t[-1]), [th[0]], t_eval=t, rtol=1e-10, atol=1e-12).y[0]
+
+    sd_arm = np.max(np.abs(follow(1.0) - th)) / arc
+    own_arm = np.max(np.abs(follow(None) - th)) / arc
+    if nu == 0.0:
+        assert own_arm == sd_arm and own_arm < 1e-4                        # measured 2e-5: no torque
+    else:
+        assert sd_arm < 3e-4                                               # measured 0.7e-4 (nu = 1), 2.8e-4 (inf)
+        assert 0.005 < own_arm < 0.03                                      # measured 1.4 % (nu = 1), 1.6 % (inf)
