@@ -24,7 +24,7 @@ HEAVY = (
     # long Stokesian Dynamics runs and dense far-field checks
     "tests/sd/test_sd_dilute.py::test_low_concentration_matches_dilute_theory_reduced",
     "tests/sd/test_sd_dilute.py::test_a_pair_keeps_the_dilute_invariant_and_leaves_contact_on_the_dilute_sheet",
-    "tests/sd/test_sd_dilute.py::test_a_pair_in_contact_moves_as_the_dilute_contact_law_says",
+    "tests/sd/test_sd_dilute.py::test_a_pair_in_contact_moves_and_stresses_as_the_dilute_contact_law_says",
     "tests/sd/test_farfield.py::test_isolated_sphere_limits",
     "tests/sd/test_simulate.py::test_lagged_contacts_agree_with_exact_at_small_dt_and_keep_the_gap_at_large_dt",
     "tests/sd/test_simulate.py::test_checkpoint_resume_is_bit_identical",

@@ -104,8 +104,8 @@ def test_a_pair_keeps_the_dilute_invariant_and_leaves_contact_on_the_dilute_shee
 
 
 def _contact_path(zeta, nu, box=40.0, offset=1.0, start=5.0, dt=0.01, steps=600):
-    """(strain, angle) of the pair of :func:`_pair_invariant_along` at every step it spends at
-    the contact gap zeta (SD, exact contacts with friction nu)."""
+    """(strain, angle, eta, N1, N2) of the pair of :func:`_pair_invariant_along` at every step it
+    spends at the contact gap zeta (SD, exact contacts with friction nu)."""
     model = sim.Model(2, 2.0 * math.pi / box ** 2, zeta, nu, spec.SETTINGS.validate(
         {"dt": dt, "discard": 0.0, "block": dt * steps, "contact": "exact"}))
     pos = np.array([[box / 2 + start / 2, box / 2 - offset / 2], [box / 2 - start / 2, box / 2 + offset / 2]])
@@ -115,20 +115,25 @@ def _contact_path(zeta, nu, box=40.0, offset=1.0, start=5.0, dt=0.01, steps=600)
     for f in frames:
         r = minimum_image(f.pos[1:2] - f.pos[0:1], f.box, f.tilt)[0]
         if abs(math.hypot(*r) - (2.0 + zeta)) < 1e-6:
-            path.append((f.strain, math.atan2(r[1], r[0])))
+            path.append((f.strain, math.atan2(r[1], r[0]), f.eta, f.n1, f.n2))
     return np.array(path)
 
 
 @pytest.mark.parametrize("nu", [0.0, 1.0, math.inf])
-def test_a_pair_in_contact_moves_as_the_dilute_contact_law_says(nu):
+def test_a_pair_in_contact_moves_and_stresses_as_the_dilute_contact_law_says(nu):
     """While two spheres touch (gap zeta = 0.05), the angle of their line of centres follows the
     dilute contact law (docs/dilute.md section 3: normal force while compressive, rolling where
     Coulomb allows, sliding elsewhere), integrated from the SD entry angle: to 1e-4 of the arc
     without friction, and with friction to 3e-4 when the law takes SD's lever arm a (the contact
     point on the sphere's surface, docs/sd.md section 4), against about 1.5 % with its own s_c/2
     (the contact point midway, the paper's eq. 2.13): the paper's two models differ by that
-    O(zeta) arm, which this measures. The pair leaves at theta = pi/2."""
+    O(zeta) arm, which this measures. The pair leaves at theta = pi/2. The SD stress of the cell
+    (its eta, N1, N2 over those of the two spheres far apart, times V / 2) equals the dilute
+    stresslet of one sphere of the pair, hydrodynamic plus contact, to 3e-3 at every step in
+    contact: SD's contact stress bookkeeping, N1 included, against a closed form."""
     from scipy.integrate import solve_ivp
+
+    from monostress.sd.solve import solve
 
     zeta = 0.05
     path = _contact_path(zeta, nu)
@@ -149,3 +154,10 @@ def test_a_pair_in_contact_moves_as_the_dilute_contact_law_says(nu):
     else:
         assert sd_arm < 3e-4                                               # measured 0.7e-4 (nu = 1), 2.8e-4 (inf)
         assert 0.005 < own_arm < 0.03                                      # measured 1.4 % (nu = 1), 1.6 % (inf)
+    box = 40.0
+    apart = solve(np.array([[10.0, 10.0], [30.0, 30.0]]), box, 0.0)       # the two spheres alone
+    excess = 0.5 * 2.0 * box * box * (path[:, 2:] - [apart.eta, apart.n1, apart.n2])
+    law = contact_state(cs, th, nu, 1.0)
+    dilute = np.stack([law.s12, law.s11_22, law.s22_33], axis=1)
+    err = np.max(np.abs(excess - dilute), axis=0) / np.max(np.abs(dilute), axis=0)
+    assert np.all(err < 3e-3), err                                         # measured 0.6e-3 ... 1.3e-3
