@@ -73,8 +73,8 @@ Figures (each ``<stem>.png``, ``.pdf`` and ``.csv`` plus the tables named):
 
 - ``ordering``: the bond-orientational order of every selected run with a GSD trajectory, frame
   by frame (:func:`monostress.sd.structure.local_bond_order`, neighbours closer than 2.5 a):
-  the global order |<psi_6>| and |<psi_4>| against strain, one line per run (colour: c; dashed:
-  the disordered start; the CSV also has the orientation of the global order, arg <psi_p> / p
+  the global order |<psi_6>| (runs without friction and with it in two panels) and |<psi_4>|
+  against strain, one line per run (colour: c; dashed: the disordered start; the CSV also has the orientation of the global order, arg <psi_p> / p
   in degrees modulo 360 / p, 0 for a lattice row along the flow), and three snapshots (first,
   middle and last frame) of one run, the spheres coloured by the orientation and strength of
   their local six-fold order
@@ -945,29 +945,46 @@ def draw_ordering(data: pd.DataFrame, snapshots: list, run_id: str):
 
     from ..show import ORDER_CMAP, draw
 
-    fig = new_figure(13.0, 9.0)
+    fig = new_figure(15.0, 9.5)
     top, bottom = fig.subfigures(2, 1, height_ratios=[1.0, 1.15])
-    ax6, ax4 = top.subplots(1, 2)
+    ax_free, ax_fric, ax4 = top.subplots(1, 3, sharey=True)
     cs = sorted(set(data["c"]))
     cmap = colormaps["viridis"]
     colour = {c: cmap(0.9 * i / max(1, len(cs) - 1)) for i, c in enumerate(cs)}
+    # six-fold order without and with friction apart; every run in the four-fold panel. Colour: c;
+    # dashed: the disordered start; a label per run while a panel has few, else one per c
+    panels = {ax_free: data[data["nu"] == 0.0], ax_fric: data[data["nu"] != 0.0]}
+    for ax, sub in panels.items():
+        few = sub["run_id"].nunique() <= 10
+        labelled = set()
+        for rid, g in sub.groupby("run_id", sort=False):
+            g = g.sort_values("strain")
+            r = g.iloc[0]
+            if few:
+                lab = rf"$c={r['c']:g}$, $N={r['n']}$, $\zeta={r['zeta']:g}$, $\nu={r['nu']:g}$, {r['start']} start"
+            else:
+                lab = rf"$c={r['c']:g}$" if r["c"] not in labelled else None
+                labelled.add(r["c"])
+            style = "--" if r["start"] == "disordered" else "-"
+            ax.plot(g["strain"], g["psi6_global"], style, color=colour[r["c"]], linewidth=1.0, marker=".",
+                    markersize=2.5, label=lab)
+        if len(sub):
+            ax.legend(fontsize="xx-small", frameon=False, ncol=1, loc="upper right")
+        else:
+            ax.text(0.5, 0.5, "no runs", transform=ax.transAxes, ha="center", va="center", color="0.4")
     for rid, g in data.groupby("run_id", sort=False):
         g = g.sort_values("strain")
         r = g.iloc[0]
-        lab = rf"$c={r['c']:g}$, $N={r['n']}$, $\zeta={r['zeta']:g}$, $\nu={r['nu']:g}$, {r['start']} start"
-        style = "--" if r["start"] == "disordered" else "-"
-        ax6.plot(g["strain"], g["psi6_global"], style, color=colour[r["c"]], linewidth=1.0, marker=".",
-                 markersize=2.5)
-        ax4.plot(g["strain"], g["psi4_global"], style, color=colour[r["c"]], linewidth=1.0, marker=".",
-                 markersize=2.5, label=lab)
-    for ax, p in ((ax6, 6), (ax4, 4)):
+        ax4.plot(g["strain"], g["psi4_global"], "--" if r["start"] == "disordered" else "-", color=colour[r["c"]],
+                 linewidth=1.0, marker=".", markersize=2.5)
+    for ax, p in ((ax_free, 6), (ax_fric, 6), (ax4, 4)):
         ax.set_xlabel(r"strain $\gamma$")
-        ax.set_ylabel(rf"global order $|\langle\psi_{p}\rangle|$")
         ax.set_ylim(-0.02, 1.02)
         ax.grid(True, alpha=0.3)
-    ax6.set_title("six-fold (hexatic) order", fontsize="small")
-    ax4.set_title("four-fold (square-lattice) order", fontsize="small")
-    ax4.legend(fontsize="xx-small", frameon=False, ncol=1, loc="upper right")
+    ax_free.set_ylabel(r"global order $|\langle\psi_p\rangle|$")
+    ax_free.set_title(r"six-fold (hexatic) order $\psi_6$, $\nu = 0$", fontsize="small")
+    ax_fric.set_title(r"six-fold order $\psi_6$, with friction", fontsize="small")
+    ax4.set_title(r"four-fold (square-lattice) order $\psi_4$, every run", fontsize="small")
     axes = bottom.subplots(1, max(1, len(snapshots)))
     axes = np.atleast_1d(axes)
     for ax, f in zip(axes, snapshots):
