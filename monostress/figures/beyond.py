@@ -74,12 +74,13 @@ Figures (each ``<stem>.png``, ``.pdf`` and ``.csv`` plus the tables named):
 - ``ordering``: the bond-orientational order of every selected run with a GSD trajectory, frame
   by frame (:func:`monostress.sd.structure.local_bond_order`, neighbours closer than 2.5 a):
   the global order |<psi_6>| (runs without friction and with it in two panels) and |<psi_4>|
-  against strain, one line per run (colour: c; dashed: the disordered start; the CSV also has the orientation of the global order, arg <psi_p> / p
-  in degrees modulo 360 / p, 0 for a lattice row along the flow), and three snapshots (first,
-  middle and last frame) of one run, the spheres coloured by the orientation and strength of
-  their local six-fold order
-  (:func:`monostress.show.order_colours`). The run drawn is the one that reaches the largest
-  strain, then the largest c (``snapshot_run`` in the notes). The CSV has every frame's values.
+  against strain, one line per run (colour: c; dashed: the disordered start), and three
+  snapshots (first, middle and last frame) of one run, the spheres coloured by the orientation
+  and strength of their local six-fold order (:func:`monostress.show.order_colours`). The run
+  drawn is the one that reaches the largest strain, then the largest c (``snapshot_run`` in the
+  notes). The CSV has every frame's global and local order, the orientation of the global
+  order, arg <psi_p> / p in degrees modulo 360 / p (0 for a lattice row along the flow), and the
+  neighbour count.
 
 Every figure also writes ``<stem>_notes.csv`` (item, note): what was left out and why.
 """
