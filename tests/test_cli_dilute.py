@@ -38,7 +38,7 @@ def test_json_and_flags():
     rows = json.loads(run("--zeta", "0.05", "--nu", "inf", "--format", "json").output)
     assert isinstance(rows, list) and rows[0]["nu"] == "inf" and {"zeta", "k", "n1", "n2"} <= set(rows[0])
     record = {"fidelity": "paper", "ode_rtol": 1e-11, "quad_rtol": 1e-9, "gap_min": 1e-150, "s_max": 1e4,
-              "grid_per_unit": 100}   # every output names the preset and tolerances it used
+              "grid_per_unit": 100, "contact_arm": "midway"}   # every output names the preset, tolerances, model
     out = json.loads(run("--smooth", "--format", "json").output)
     assert out == {"k_smooth": pytest.approx(smooth_coefficient(), rel=1e-12), **record}
     out = json.loads(run("--critical", "--format", "json").output)

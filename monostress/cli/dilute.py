@@ -85,7 +85,7 @@ def dilute(zeta_text, nu_text, fmt, smooth, critical, ensemble_n, fidelity, **gi
             from ..dilute.ensemble import ensemble
 
             e = ensemble(dl.pair_functions(**pt.settings), z, n, n_contact=ensemble_n // 2,
-                         n_open=ensemble_n - ensemble_n // 2)
+                         n_open=ensemble_n - ensemble_n // 2, arm=dl.lever_arm(pt.settings))
             row.update({"k_ensemble": e.k, "k_ensemble_err": e.k_err, "n1_ensemble": e.n1,
                         "n1_ensemble_err": e.n1_err, "n2_ensemble": e.n2, "n2_ensemble_err": e.n2_err})
         rows.append({**row, **record})

@@ -59,6 +59,12 @@ def smooth_coefficient(**settings) -> float:
     return _smooth(pair_functions(**settings), quad_rtol=st["quad_rtol"])
 
 
+def lever_arm(settings) -> float | None:
+    """The contact's lever arm for :func:`.contact.contact_state` from the setting ``contact_arm``:
+    None (s_c/2, midway) or 1.0 (the surface, as in the SD)."""
+    return 1.0 if settings.get("contact_arm", "midway") == "surface" else None
+
+
 _CRITICAL_GAPS: dict[tuple, float] = {}
 
 
@@ -94,7 +100,7 @@ def run_point(params, settings, ctx=None) -> dict[str, float]:
     zeta, nu = float(params["zeta"]), float(params["nu"])
     pf = _pair(settings["ode_rtol"], settings["gap_min"], settings["s_max"], settings["grid_per_unit"])
     crit = math.exp(pf.u_min_limiting())
-    c = contributions(pf, zeta, nu, quad_rtol=settings["quad_rtol"])
+    c = contributions(pf, zeta, nu, quad_rtol=settings["quad_rtol"], arm=lever_arm(settings))
     out = {}
     for i, q in enumerate(("k", "n1", "n2")):
         out[q] = c.total[i]

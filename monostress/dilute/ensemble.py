@@ -46,9 +46,11 @@ def _hydro_s(pf, u, theta):
 
 
 def trajectory_integral(pf: PairFunctions, cs: ContactScalars, c: float, nu: float, r_in: float,
-                        s_start: float = 200.0, rtol: float = 1e-9) -> tuple[np.ndarray, bool]:
+                        s_start: float = 200.0, rtol: float = 1e-9,
+                        arm: float | None = None) -> tuple[np.ndarray, bool]:
     """int (S - S_iso) dt over the part of the trajectory with upstream offset sqrt(c) that lies
-    in s < r_in (three components: 12, 11-22, 22-33), and whether it touched."""
+    in s < r_in (three components: 12, 11-22, 22-33), and whether it touched. ``arm``: the
+    contact's lever arm (:func:`.contact.contact_state`)."""
     u_c = math.log(cs.s - 2.0)
     u_r = math.log(r_in - 2.0)
     y = math.sqrt(c)
@@ -102,7 +104,7 @@ def trajectory_integral(pf: PairFunctions, cs: ContactScalars, c: float, nu: flo
 
     # 3. along the contact circle from theta_hit down to pi/2
     def rhs_c(t, zc):
-        st = contact_state(cs, zc[0], nu)
+        st = contact_state(cs, zc[0], nu, arm)
         return [float(st.thetadot), float(st.s12), float(st.s11_22), float(st.s22_33)]
 
     def ev_half(t, zc):
@@ -133,7 +135,7 @@ def stratified_variance(vals: np.ndarray) -> np.ndarray:
 
 
 def ensemble(pf: PairFunctions, zeta: float, nu: float, n_contact: int = 200, n_open: int = 200,
-             r_in: float = 30.0, seed: int = 0, rtol: float = 1e-9) -> EnsembleResult:
+             r_in: float = 30.0, seed: int = 0, rtol: float = 1e-9, arm: float | None = None) -> EnsembleResult:
     """k, N1/c^2, N2/c^2 from sampled trajectories (s < r_in) plus the analytic bulk beyond r_in.
 
     Stratified sampling: C = C_c v (contact trajectories) and C = C_c + (r_in^2 - C_c) v^3 (open
@@ -154,7 +156,7 @@ def ensemble(pf: PairFunctions, zeta: float, nu: float, n_contact: int = 200, n_
         for vi in v:
             c = lo + span * vi ** power
             dcdv = span * power * vi ** (power - 1)
-            integral, touched = trajectory_integral(pf, cs, c, nu, r_in, rtol=rtol)
+            integral, touched = trajectory_integral(pf, cs, c, nu, r_in, rtol=rtol, arm=arm)
             contacts += touched
             vals.append(0.5 * dcdv * integral)  # flux density dC/2
         vals = np.array(vals)

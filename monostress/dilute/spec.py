@@ -12,6 +12,9 @@ from ..params import NU, ZETA, Param, Schema
 MODEL_VERSION = "dilute-1"
 
 PARAMS = Schema("DiluteParams", (ZETA, NU))
+#: Where the contact point sits for the torque of a tangential contact force (docs/dilute.md
+#: section 3): midway between the centres, or on the sphere's surface.
+CONTACT_ARMS = ("midway", "surface")
 
 SETTINGS = Schema("DiluteSettings", (
     Param("ode_rtol", float, 1e-14, 1e-3, default=1e-11, help="relative tolerance of the phi, Psi integration "
@@ -23,6 +26,10 @@ SETTINGS = Schema("DiluteSettings", (
     Param("s_max", float, 10.0, 1e8, default=1e4, unit="a", help="outer end of the grid; analytic far-field tails "
                                                                  "beyond"),
     Param("grid_per_unit", int, 10, 1000, default=100, help="interpolation nodes per unit of ln(s - 2)"),
+    Param("contact_arm", str, default="midway", choices=CONTACT_ARMS, in_id_at_default=False,
+          recorded_at_default=False,
+          help="lever arm of the tangential contact force: midway (s_c/2, the paper's eq. 2.13) | surface (a, "
+               "as the paper's SD and ours, docs/sd.md section 7); differs at O(zeta) with friction only"),
 ))
 
 HEADLINE = ("k", "n1", "n2")

@@ -99,14 +99,15 @@ def bulk(pf: PairFunctions, u_c: float, c_c: float, quad_rtol: float) -> tuple[f
     return tuple(2.0 * PREF * v for v in out)  # x2: lower half-plane
 
 
-def contact(pf: PairFunctions, cs: ContactScalars, u_c: float, nu: float, quad_rtol: float):
+def contact(pf: PairFunctions, cs: ContactScalars, u_c: float, nu: float, quad_rtol: float,
+            arm: float | None = None):
     phi2 = math.exp(2.0 * pf.lnphi(u_c))
     w0 = pf.w_of(u_c, 0.0)  # sin^2 theta_0, where C = 0 meets the circle
     theta0 = math.pi - math.asin(math.sqrt(w0))
     sc = cs.s
 
     def lam(theta):
-        st = contact_state(cs, theta, nu)
+        st = contact_state(cs, theta, nu, arm)
         flux = sc ** 2 * (math.sin(theta) ** 2 - w0) / (2.0 * phi2)
         return flux / abs(float(st.thetadot)), st
 
@@ -122,7 +123,7 @@ def contact(pf: PairFunctions, cs: ContactScalars, u_c: float, nu: float, quad_r
     pts = None
     if not math.isinf(nu) and nu > 0:  # kinks where the contact switches between rolling and slipping
         grid = np.linspace(0.5 * math.pi, theta0, 2001)
-        roll = contact_state(cs, grid, nu).rolling
+        roll = contact_state(cs, grid, nu, arm).rolling
         switch = np.flatnonzero(np.diff(roll.astype(int)))
         pts = list(0.5 * (grid[switch] + grid[switch + 1])) or None
     res = {}
@@ -158,12 +159,15 @@ def sheet(pf: PairFunctions, u_c: float, c_c: float, quad_rtol: float, u_from: f
     return tuple(out)
 
 
-def contributions(pf: PairFunctions, zeta: float, nu: float, quad_rtol: float = 1e-9) -> Contributions:
+def contributions(pf: PairFunctions, zeta: float, nu: float, quad_rtol: float = 1e-9,
+                  arm: float | None = None) -> Contributions:
+    """The O(c^2) stress of (zeta, nu) by region; ``arm``: the contact's lever arm
+    (:func:`.contact.contact_state`; None: s_c/2)."""
     u_c = math.log(zeta)
     c_c = pf.c_contact(u_c)
     cs = ContactScalars.at(zeta)
     b = bulk(pf, u_c, c_c, quad_rtol)
-    ch, cf = contact(pf, cs, u_c, nu, quad_rtol)
+    ch, cf = contact(pf, cs, u_c, nu, quad_rtol, arm)
     sh = sheet(pf, u_c, c_c, quad_rtol)
     return Contributions(b, ch, cf, sh)
 

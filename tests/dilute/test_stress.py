@@ -143,3 +143,20 @@ def test_the_ensemble_error_matches_its_scatter_over_seeds(pf):
         scatter = np.std([getattr(e, q) for e in runs], ddof=1)
         reported = np.mean([getattr(e, f"{q}_err") for e in runs])
         assert 0.7 < reported / scatter < 1.4, (q, reported, scatter)
+
+
+def test_the_contact_arm_matters_only_with_friction_and_at_order_zeta():
+    # contact_arm = "surface" (the SD's lever arm a) against "midway" (s_c/2, the default): no
+    # tangential force at nu = 0, so the same numbers; with friction an O(zeta) change, measured
+    # at zeta = 1e-2, nu = inf: k +6.3e-4, n1 -5.1e-3 relative (docs/sd.md section 7)
+    for nu in (0.0, math.inf):
+        mid, surf = compute(1e-2, nu), compute(1e-2, nu, contact_arm="surface")
+        assert compute(1e-2, nu, contact_arm="midway") == mid
+        if nu == 0.0:
+            assert surf == mid
+        else:
+            assert 3e-4 < surf["k"] / mid["k"] - 1 < 1e-3
+            assert 3e-3 < surf["n1"] / mid["n1"] - 1 < 8e-3
+            assert surf["k_bulk"] == mid["k_bulk"] and surf["k_sheet"] == mid["k_sheet"]   # contact only
+    with pytest.raises(InputError, match="contact_arm"):
+        compute(1e-2, 1.0, contact_arm="centre")
