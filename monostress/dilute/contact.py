@@ -18,6 +18,11 @@ mode-1 mobilities (docs/hydro.md 3.1-3.2):
 * the stresslet of each sphere gains S^C = -F_n [x^g_- (nn - I/3) + l nn]
   - F_t [y^g_- + l y^h_+ + l/2] (n e_theta + e_theta n): the mobility response plus the
   particle's own contact-force dipole (the isotropic part drops out of every stress difference).
+
+``contact_state(..., arm=)`` replaces l by ``arm`` where it is the lever arm of the torque and of
+the slip (in D, slip_0, the tangential velocity and the l y^h_+ term), not in the dipoles l nn and
+l/2, which stay the geometric half-distance: ``arm = 1`` is the SD's contact point on the surface
+(docs/dilute.md section 3).
 """
 
 from __future__ import annotations

@@ -148,7 +148,7 @@ def test_the_ensemble_error_matches_its_scatter_over_seeds(pf):
 def test_the_contact_arm_matters_only_with_friction_and_at_order_zeta():
     # contact_arm = "surface" (the SD's lever arm a) against "midway" (s_c/2, the default): no
     # tangential force at nu = 0, so the same numbers; with friction an O(zeta) change, measured
-    # at zeta = 1e-2, nu = inf: k +6.3e-4, n1 -5.1e-3 relative (docs/sd.md section 7)
+    # at zeta = 1e-2, nu = inf: k +6.3e-4, n1 +5.1e-3 relative (more negative; docs/sd.md section 7)
     for nu in (0.0, math.inf):
         mid, surf = compute(1e-2, nu), compute(1e-2, nu, contact_arm="surface")
         assert compute(1e-2, nu, contact_arm="midway") == mid

@@ -58,8 +58,12 @@ def test_force_free_part_is_the_stress_without_contacts_and_vanishes_parts_witho
 def test_net_contact_stress_of_a_touching_pair_vanishes_linearly_with_its_gap():
     # An internal force of a rigid body carries no stress: the stresslets' response to a normal
     # pair force cancels its direct dipole as the pair becomes rigid (gap h -> 0; docs/sd.md
-    # section 3). Measured: contact_hydro + contact_force = (4.07 h) x contact_force, the same
-    # ratio in eta, N1 and N2 (both parts are proportional to n n).
+    # section 3). What is left is the two-sphere function 1 - A(h) (about 4.08 h near contact)
+    # times the dipole: the paper's eq. 2.13 normal term -s(1 - A)F_n/2 over the dipole -s F_n/2;
+    # the same ratio in eta, N1 and N2 (both parts are proportional to n n; the cell's images
+    # leave about 0.5 %).
+    from monostress.hydro import two_sphere
+
     box, theta = 20.0, 0.5
     n = np.array([np.cos(theta), np.sin(theta)])
     ratios = {}
@@ -73,7 +77,8 @@ def test_net_contact_stress_of_a_touching_pair_vanishes_linearly_with_its_gap():
         assert np.all(np.abs(dip) > 1e-4)
         ratios[h] = net / dip
         np.testing.assert_allclose(ratios[h], ratios[h][0], rtol=1e-2)   # one ratio for eta, N1, N2
-    assert 0.0 < ratios[1e-4][0] < 5e-4
+        one_minus_a = float(two_sphere(gap=np.array([h]), names=("one_minus_A",))["one_minus_A"][0])
+        np.testing.assert_allclose(ratios[h], one_minus_a, rtol=1e-2)   # measured: eta to 1e-4
     # first order in h: the ratio falls tenfold per decade of the gap, to 2 % at the smallest
     assert ratios[1e-3][0] / ratios[1e-4][0] == pytest.approx(10.0, rel=0.02)
     assert ratios[1e-2][0] / ratios[1e-3][0] == pytest.approx(10.0, rel=0.1)
