@@ -58,25 +58,32 @@ def test_low_concentration_matches_dilute_theory_full():
            exclude_paper=True)
 
 
-def _pair_invariant_along(zeta, lub_cutoff, box=40.0, offset=1.0, start=8.0, dt=0.02, steps=800):
-    """Two spheres in a cell of side ``box`` (c = 0.004), the upper one ``start`` upstream at the
-    vertical ``offset``, run by SD (exact contacts, nu = 0) past each other: the dilute pair
-    theory's trajectory invariant C(s, theta) (monostress.dilute.pair) at every 10th step and
-    the closest surface gap."""
-    pf = pair_functions()
-    c = 2.0 * math.pi / box ** 2
-    model = sim.Model(2, c, zeta, 0.0, spec.SETTINGS.validate(
-        {"dt": dt, "discard": 0.0, "block": dt * steps, "contact": "exact", "lub_cutoff": lub_cutoff}))
-    pos = np.array([[box / 2 + start / 2, box / 2 - offset / 2], [box / 2 - start / 2, box / 2 + offset / 2]])
+BOX = 40.0      # the pair's cell: c = 2 pi / 40^2 = 0.004
+
+
+def _pair_run(zeta, nu, *, start, dt, steps, every, offset=1.0, **settings):
+    """Two spheres in a cell of side BOX, the upper one ``start`` upstream at the vertical
+    ``offset``, run by SD (exact contacts) past each other: [(frame, r)] every ``every`` steps, r
+    the separation of the upper sphere from the lower one (nearest image)."""
+    model = sim.Model(2, 2.0 * math.pi / BOX ** 2, zeta, nu, spec.SETTINGS.validate(
+        {"dt": dt, "discard": 0.0, "block": dt * steps, "contact": "exact", **settings}))
+    pos = np.array([[BOX / 2 + start / 2, BOX / 2 - offset / 2], [BOX / 2 - start / 2, BOX / 2 + offset / 2]])
     frames = []
-    sim.run(model, pos, steps, ctx=RunContext(trajectory=frames.append, trajectory_every=10))
+    sim.run(model, pos, steps, ctx=RunContext(trajectory=frames.append, trajectory_every=every))
+    return [(f, minimum_image(f.pos[1:2] - f.pos[0:1], f.box, f.tilt)[0]) for f in frames]
+
+
+def _pair_invariant_along(zeta, lub_cutoff):
+    """The dilute pair theory's trajectory invariant C(s, theta) (monostress.dilute.pair) at every
+    10th step of a pair started 8 radii upstream (nu = 0, dt 0.02), and the closest surface gap."""
+    pf = pair_functions()
+    run = _pair_run(zeta, 0.0, start=8.0, dt=0.02, steps=800, every=10, lub_cutoff=lub_cutoff)
     cs, gaps = [], []
-    for f in frames:
-        r = minimum_image(f.pos[1:2] - f.pos[0:1], f.box, f.tilt)[0]
+    for _, r in run:
         s = math.hypot(*r)
         cs.append(float(pf.invariant(math.log(s - 2.0), (r[1] / s) ** 2)))
         gaps.append(s - 2.0)
-    assert minimum_image(frames[-1].pos[1:2] - frames[-1].pos[0:1], box, frames[-1].tilt)[0][0] > start - 1.0
+    assert run[-1][1][0] > 7.0                                         # it has passed
     return np.array(cs), min(gaps), pf
 
 
@@ -103,20 +110,12 @@ def test_a_pair_keeps_the_dilute_invariant_and_leaves_contact_on_the_dilute_shee
     assert touch_c[-1] - touch_c[0] > 0.5                              # displaced: C 0.99 -> 1.80
 
 
-def _contact_path(zeta, nu, box=40.0, offset=1.0, start=5.0, dt=0.01, steps=600):
-    """(strain, angle, eta, N1, N2) of the pair of :func:`_pair_invariant_along` at every step it
-    spends at the contact gap zeta (SD, exact contacts with friction nu)."""
-    model = sim.Model(2, 2.0 * math.pi / box ** 2, zeta, nu, spec.SETTINGS.validate(
-        {"dt": dt, "discard": 0.0, "block": dt * steps, "contact": "exact"}))
-    pos = np.array([[box / 2 + start / 2, box / 2 - offset / 2], [box / 2 - start / 2, box / 2 + offset / 2]])
-    frames = []
-    sim.run(model, pos, steps, ctx=RunContext(trajectory=frames.append, trajectory_every=1))
-    path = []
-    for f in frames:
-        r = minimum_image(f.pos[1:2] - f.pos[0:1], f.box, f.tilt)[0]
-        if abs(math.hypot(*r) - (2.0 + zeta)) < 1e-6:
-            path.append((f.strain, math.atan2(r[1], r[0]), f.eta, f.n1, f.n2))
-    return np.array(path)
+def _contact_path(zeta, nu):
+    """(strain, angle, eta, N1, N2) at every step a pair started 5 radii upstream (dt 0.01)
+    spends at the contact gap zeta, with friction nu."""
+    run = _pair_run(zeta, nu, start=5.0, dt=0.01, steps=600, every=1)
+    return np.array([(f.strain, math.atan2(r[1], r[0]), f.eta, f.n1, f.n2) for f, r in run
+                     if abs(math.hypot(*r) - (2.0 + zeta)) < 1e-6])
 
 
 @pytest.mark.parametrize("nu", [0.0, 1.0, math.inf])
@@ -154,9 +153,8 @@ def test_a_pair_in_contact_moves_and_stresses_as_the_dilute_contact_law_says(nu)
     else:
         assert sd_arm < 3e-4                                               # measured 0.7e-4 (nu = 1), 2.8e-4 (inf)
         assert 0.005 < own_arm < 0.03                                      # measured 1.4 % (nu = 1), 1.6 % (inf)
-    box = 40.0
-    apart = solve(np.array([[10.0, 10.0], [30.0, 30.0]]), box, 0.0)       # the two spheres alone
-    excess = 0.5 * 2.0 * box * box * (path[:, 2:] - [apart.eta, apart.n1, apart.n2])
+    apart = solve(np.array([[10.0, 10.0], [30.0, 30.0]]), BOX, 0.0)       # the two spheres alone
+    excess = 0.5 * 2.0 * BOX * BOX * (path[:, 2:] - [apart.eta, apart.n1, apart.n2])
     law = contact_state(cs, th, nu, 1.0)
     dilute = np.stack([law.s12, law.s11_22, law.s22_33], axis=1)
     err = np.max(np.abs(excess - dilute), axis=0) / np.max(np.abs(dilute), axis=0)
